@@ -1,0 +1,3 @@
+# Both hypotheses (pass and stop) for every predicted vehicle.
+std_msgs/Header header
+PredictedTrajectory[] trajectories

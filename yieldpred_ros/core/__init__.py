@@ -1,0 +1,1 @@
+"""Algorithm core: imports neither rclpy nor any message package (a test proves it)."""

@@ -1,0 +1,139 @@
+"""Intersection map and the road frame of each approach.
+
+Road frame of an approach: ``s`` runs along the direction of travel with 0 at the stop bar's
+midpoint (negative upstream), ``l`` is the lateral offset, left positive. The direction of
+travel is the stop bar's normal that points the way the approach's NGSIM direction code says
+(EB +x, NB +y, WB -x, SB -y in the map frame), unless the map gives ``travel_heading_rad``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from yieldpred_ros.core.errors import MapError
+from yieldpred_ros.core.types import Direction, signal_group_for
+
+_NOMINAL_UNIT: dict[int, tuple[float, float]] = {
+    Direction.EB: (1.0, 0.0),
+    Direction.NB: (0.0, 1.0),
+    Direction.WB: (-1.0, 0.0),
+    Direction.SB: (0.0, -1.0),
+}
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """Wrap to (-pi, pi]."""
+    return math.atan2(math.sin(angle_rad), math.cos(angle_rad))
+
+
+@dataclass(frozen=True)
+class Approach:
+    """One signalised approach (direction of travel x movement) of one intersection."""
+
+    intersection_id: int
+    direction: int
+    movement: int
+    stop_bar: tuple[tuple[float, float], tuple[float, float]]
+    speed_limit_mps: float
+    signal_group: int = -1
+    upstream_length_m: float = 150.0
+    downstream_length_m: float = 30.0
+    lane_count: int = 3
+    lane_width_m: float = 3.6
+    travel_heading_rad: float | None = None
+    _frame: tuple[float, float, float, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.direction not in _NOMINAL_UNIT and self.travel_heading_rad is None:
+            raise MapError(
+                f"approach of intersection {self.intersection_id}: direction {self.direction} "
+                "is not 1 (EB), 2 (NB), 3 (WB) or 4 (SB)"
+            )
+        if self.signal_group < 0:
+            object.__setattr__(self, "signal_group", signal_group_for(self.direction, self.movement))
+        (x0, y0), (x1, y1) = self.stop_bar
+        bx, by = x1 - x0, y1 - y0
+        norm = math.hypot(bx, by)
+        if norm < 0.5:
+            raise MapError(
+                f"approach {self.approach_id}: stop_bar is shorter than 0.5 m ({norm:.2f} m)"
+            )
+        if self.travel_heading_rad is not None:
+            ux, uy = math.cos(self.travel_heading_rad), math.sin(self.travel_heading_rad)
+        else:
+            nx, ny = -by / norm, bx / norm
+            ex, ey = _NOMINAL_UNIT[self.direction]
+            if nx * ex + ny * ey < 0.0:
+                nx, ny = -nx, -ny
+            ux, uy = nx, ny
+        mx, my = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+        object.__setattr__(self, "_frame", (mx, my, ux, uy))
+
+    @property
+    def approach_id(self) -> str:
+        return f"I{self.intersection_id}-D{self.direction}-M{self.movement}"
+
+    @property
+    def heading_rad(self) -> float:
+        """Direction of travel in the map frame."""
+        _, _, ux, uy = self._frame
+        return math.atan2(uy, ux)
+
+    @property
+    def half_width_m(self) -> float:
+        (x0, y0), (x1, y1) = self.stop_bar
+        return math.hypot(x1 - x0, y1 - y0) / 2.0
+
+    def to_road(self, x_m: float, y_m: float) -> tuple[float, float]:
+        """Map point to (s, l) of this approach."""
+        mx, my, ux, uy = self._frame
+        dx, dy = x_m - mx, y_m - my
+        return dx * ux + dy * uy, -dx * uy + dy * ux
+
+    def to_map(self, s_m: float, l_m: float) -> tuple[float, float]:
+        """(s, l) of this approach to a map point."""
+        mx, my, ux, uy = self._frame
+        return mx + s_m * ux - l_m * uy, my + s_m * uy + l_m * ux
+
+    def lane_of(self, l_m: float) -> int:
+        """Lane number from the lateral offset, 1 = leftmost, clamped to the lane count."""
+        from_left = self.half_width_m - l_m
+        lane = int(math.floor(from_left / self.lane_width_m)) + 1
+        return max(1, min(self.lane_count, lane))
+
+    def contains(self, s_front_m: float, l_m: float, margin_m: float = 1.0) -> bool:
+        """Whether a front-bumper position lies on this approach's stretch of road."""
+        return (
+            -self.upstream_length_m <= s_front_m <= self.downstream_length_m
+            and abs(l_m) <= self.half_width_m + margin_m
+        )
+
+
+@dataclass(frozen=True)
+class IntersectionMap:
+    """Every approach one roadside unit serves, in one map frame."""
+
+    approaches: tuple[Approach, ...]
+    frame_id: str = "map"
+
+    def __post_init__(self) -> None:
+        seen: set[tuple[int, int, int]] = set()
+        for a in self.approaches:
+            key = (a.intersection_id, a.direction, a.movement)
+            if key in seen:
+                raise MapError(
+                    f"approach {a.approach_id} is listed twice (intersection {a.intersection_id}, "
+                    f"direction {a.direction}, movement {a.movement})"
+                )
+            seen.add(key)
+
+    @property
+    def intersection_ids(self) -> tuple[int, ...]:
+        return tuple(sorted({a.intersection_id for a in self.approaches}))
+
+    def find(self, intersection_id: int, direction: int, movement: int) -> Approach | None:
+        for a in self.approaches:
+            if (a.intersection_id, a.direction, a.movement) == (intersection_id, direction, movement):
+                return a
+        return None

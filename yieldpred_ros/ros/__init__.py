@@ -1,0 +1,1 @@
+"""ROS 2 layer: thin nodes over the core, and the one module that converts messages."""
