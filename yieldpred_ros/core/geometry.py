@@ -99,7 +99,7 @@ class Approach:
     def lane_of(self, l_m: float) -> int:
         """Lane number from the lateral offset, 1 = leftmost, clamped to the lane count."""
         from_left = self.half_width_m - l_m
-        lane = int(math.floor(from_left / self.lane_width_m)) + 1
+        lane = math.floor(from_left / self.lane_width_m) + 1
         return max(1, min(self.lane_count, lane))
 
     def contains(self, s_front_m: float, l_m: float, margin_m: float = 1.0) -> bool:

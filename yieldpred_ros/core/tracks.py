@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from yieldpred_ros.core.types import ApproachState, FloatArray, Intention, IntArray, PhaseState
+from yieldpred_ros.core.types import ApproachState, FloatArray, IntArray, Intention, PhaseState
 
 #: Float columns of a track, in ApproachState field names.
 FLOAT_COLUMNS: tuple[str, ...] = (
@@ -77,9 +77,9 @@ class ApproachTrack:
         k = int(np.searchsorted(t, stamp_s))
         best: int | None = None
         for j in (k - 1, k):
-            if 0 <= j < len(t) and abs(t[j] - stamp_s) <= tol_s:
-                if best is None or abs(t[j] - stamp_s) < abs(t[best] - stamp_s):
-                    best = j
+            close = 0 <= j < len(t) and abs(t[j] - stamp_s) <= tol_s
+            if close and (best is None or abs(t[j] - stamp_s) < abs(t[best] - stamp_s)):
+                best = j
         return best
 
     def state(self, row: int) -> ApproachState:
