@@ -1,0 +1,42 @@
+"""Pass/stop intention on yellow: the paper's Bayesian network (section III), rules, baseline.
+
+Public API: :func:`train_intention` -> :class:`IntentionModel` (``predict``,
+``predict_arrays``, ``save``/``load`` JSON, ``version``, ``to_pgmpy``), :class:`NaivePredictor`.
+"""
+
+from yieldpred_ros.core.intention.compiled import CompiledNetwork
+from yieldpred_ros.core.intention.discretize import VariableBins
+from yieldpred_ros.core.intention.evidence import (
+    EvidenceColumns,
+    evidence_from_columns,
+    evidence_from_states,
+    evidence_from_track,
+)
+from yieldpred_ros.core.intention.model import IntentionArrays, IntentionModel
+from yieldpred_ros.core.intention.naive import NaiveConfig, NaivePredictor, max_travel_distance
+from yieldpred_ros.core.intention.training import (
+    CrossValidationResult,
+    IntentionTrainingConfig,
+    cross_validate,
+    select_config,
+    train_intention,
+)
+
+__all__ = [
+    "CompiledNetwork",
+    "CrossValidationResult",
+    "EvidenceColumns",
+    "IntentionArrays",
+    "IntentionModel",
+    "IntentionTrainingConfig",
+    "NaiveConfig",
+    "NaivePredictor",
+    "VariableBins",
+    "cross_validate",
+    "evidence_from_columns",
+    "evidence_from_states",
+    "evidence_from_track",
+    "max_travel_distance",
+    "select_config",
+    "train_intention",
+]
