@@ -264,9 +264,11 @@ class ApproachAssociator:
 
         valid = self._validate(ids, x, y, hdg, speed, accel, length, reasons)
         speed = np.where((speed < 0.0) & valid, 0.0, speed)
+        # invalid rows are masked out below; zero them so numpy has nothing to warn about
+        x, y, hdg, speed, accel, length = (np.where(valid, c, 0.0) for c in (x, y, hdg, speed, accel, length))
 
         # front bumper in every approach frame: (n, a)
-        half = np.where(valid, length, 0.0) / 2.0
+        half = length / 2.0
         fx = x + half * np.cos(hdg)
         fy = y + half * np.sin(hdg)
         dx = fx[:, None] - self._mx[None, :]
