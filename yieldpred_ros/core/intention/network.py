@@ -79,8 +79,9 @@ def _cpd_array(cpd: Any, order: Sequence[str], expected: dict[str, list[Any]]) -
     variables = list(cpd.variables)
     for v in variables:
         if list(cpd.state_names[v]) != list(expected[v]):
-            raise ModelFileError(f"CPD of {cpd.variable}: states of {v} are {cpd.state_names[v]}, "
-                                 f"expected {expected[v]}")
+            raise ModelFileError(
+                f"CPD of {cpd.variable}: states of {v} are {cpd.state_names[v]}, expected {expected[v]}"
+            )
     values = np.asarray(cpd.values, dtype=np.float64)
     out: FloatArray = np.transpose(values, [variables.index(v) for v in order])
     return np.ascontiguousarray(out)
