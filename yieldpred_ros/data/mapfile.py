@@ -98,6 +98,8 @@ class MapSpec:
     path: str
     approaches: tuple[ApproachSpec, ...]
     frame_id: str = "map"
+    units: str = "feet"
+    """Length unit of the file (``feet`` or ``meters``); a completed map is written in it."""
 
     def missing_stop_bars(self) -> tuple[ApproachSpec, ...]:
         return tuple(a for a in self.approaches if a.stop_bar is None)
@@ -333,12 +335,17 @@ def load_map_spec(path: Path | str) -> MapSpec:
                 line=s.line,
             )
         seen[s.key] = s
-    return MapSpec(path=str(path), approaches=tuple(specs), frame_id=frame_id)
+    return MapSpec(path=str(path), approaches=tuple(specs), frame_id=frame_id, units=units)
 
 
 def load_map(path: Path | str) -> IntersectionMap:
     """Read a complete map file (every approach has its stop bar); SI inside."""
     return load_map_spec(path).complete()
+
+
+def _tidy(value: float) -> float:
+    """Round unit-conversion noise away (1e-9 of the file unit) so the file reads cleanly."""
+    return round(float(value), 9) + 0.0
 
 
 def map_to_dict(imap: IntersectionMap, units: str = "feet") -> dict[str, Any]:
@@ -361,14 +368,14 @@ def map_to_dict(imap: IntersectionMap, units: str = "feet") -> dict[str, Any]:
             d: dict[str, Any] = {
                 "direction": int(a.direction),
                 "movement": int(a.movement),
-                "stop_bar": [[float(x * per_unit), float(y * per_unit)] for x, y in a.stop_bar],
+                "stop_bar": [[_tidy(x * per_unit), _tidy(y * per_unit)] for x, y in a.stop_bar],
                 "lanes": int(a.lane_count),
             }
             mph = round(a.speed_limit_mps / MPS_PER_MPH, 6)
             if mph != default_mph:
                 d["speed_limit_mph"] = mph
             for name in _LENGTH_KEYS:
-                d[f"{name}_{suffix}"] = float(getattr(a, f"{name}_m") * per_unit)
+                d[f"{name}_{suffix}"] = _tidy(getattr(a, f"{name}_m") * per_unit)
             if a.travel_heading_rad is not None:
                 d["travel_heading_deg"] = math.degrees(a.travel_heading_rad)
             if a.signal_group != 10 * a.direction + a.movement:

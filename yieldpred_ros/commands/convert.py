@@ -1,0 +1,130 @@
+"""`yieldpred convert`: NGSIM trajectories + signal timing + map -> rosbag2 MCAP replay."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = (
+        "Input: the NGSIM trajectory table as published (CSV with header, or the header-less\n"
+        "whitespace .txt; US units, front-centre positions), a signal timing CSV\n"
+        "(Global_Time,Int_ID,Direction,Movement,State; one row per change to G/Y/R) and a map\n"
+        "YAML of the intersections in the trajectory file's Local_X/Local_Y frame.\n"
+        "Output: a rosbag2 folder (MCAP) with /intersection_map (once, latched), /spat (per\n"
+        "intersection, 10 Hz, latched) and /tracked_objects (10 Hz, geometric centres, SI), all\n"
+        "stamped with the data time. The bag is written to BAGDIR.partial and renamed when\n"
+        "complete; on any error nothing is left behind.\n\n"
+        "example:\n"
+        "  yieldpred convert --trajectories lankershim.csv --signals signals.csv \\\n"
+        "      --map lankershim.yaml --out lankershim_bag --estimate-stop-bars"
+    )
+    parser.add_argument(
+        "--trajectories",
+        type=Path,
+        required=True,
+        metavar="T.csv",
+        help="NGSIM trajectory file (.csv or .txt)",
+    )
+    parser.add_argument("--signals", type=Path, required=True, metavar="S.csv", help="signal timing CSV")
+    parser.add_argument("--map", type=Path, required=True, metavar="M.yaml", help="intersection map YAML")
+    parser.add_argument("--out", type=Path, required=True, metavar="BAGDIR", help="rosbag2 folder to create")
+    parser.add_argument("--force", action="store_true", help="replace BAGDIR if it exists")
+    parser.add_argument(
+        "--estimate-stop-bars",
+        action="store_true",
+        help="find stop bars the map omits from where queues stand during red, and write the "
+        "completed map to --map-out (default BAGDIR.map.yaml)",
+    )
+    parser.add_argument(
+        "--map-out", type=Path, default=None, metavar="PATH", help="where --estimate-stop-bars writes the map"
+    )
+    parser.add_argument(
+        "--allow-unmapped",
+        action="store_true",
+        help="accept through traffic at a mapped intersection on an approach the map lacks "
+        "(default: refuse, the map is probably incomplete)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+    import time
+
+    import numpy as np
+
+    from yieldpred_ros.core.errors import ConfigError, InputDataError
+    from yieldpred_ros.data.bagio import write_replay
+    from yieldpred_ros.data.mapfile import dump_map, load_map_spec
+    from yieldpred_ros.data.ngsim import check_map_covers, read_trajectories, tracked_frames
+    from yieldpred_ros.data.signal_timing import read_signals
+    from yieldpred_ros.data.stop_bars import estimate_stop_bars
+
+    t_start = time.monotonic()
+    progress = not args.no_progress
+    out: Path = args.out
+    if out.exists() and not args.force:
+        raise ConfigError(f"--out {out} exists already; pass --force to replace it")
+    if args.map_out is not None and not args.estimate_stop_bars:
+        raise ConfigError("--map-out is only used with --estimate-stop-bars")
+
+    spec = load_map_spec(args.map)
+    missing = spec.missing_stop_bars()
+    if missing and not args.estimate_stop_bars:
+        spec.complete()  # raises the MapError naming the first approach without a stop bar
+    timeline = read_signals(args.signals, spec)
+    table = read_trajectories(args.trajectories, progress=progress)
+
+    t_lo, t_hi = float(table.stamp_s.min()), float(table.stamp_s.max())
+    if not (timeline.start_s <= t_hi and timeline.end_s >= t_lo - 3600.0):
+        raise InputDataError(
+            f"signal changes span Global_Time {timeline.start_s * 1000:.0f}..{timeline.end_s * 1000:.0f} ms "
+            f"but the trajectories {t_lo * 1000:.0f}..{t_hi * 1000:.0f} ms: they do not overlap "
+            "(both must be ms since the Unix epoch on the same clock)",
+            path=str(args.signals),
+        )
+
+    estimates = estimate_stop_bars(table, spec, timeline) if missing else {}
+    imap = spec.complete({k: e.stop_bar for k, e in estimates.items()})
+    if not args.allow_unmapped:
+        check_map_covers(table, imap, str(args.map))
+    map_out = None
+    if estimates:
+        map_out = args.map_out or out.with_name(out.name + ".map.yaml")
+        dump_map(imap, map_out, units=spec.units)
+
+    frames = tracked_frames(table, imap)
+    summary = write_replay(
+        out,
+        imap,
+        frames,
+        timeline,
+        progress=progress,
+        overwrite=args.force,
+        total_frames=len(table.frame_times_ms()),
+    )
+    elapsed = time.monotonic() - t_start
+    lines = [
+        f"yieldpred convert: wrote {summary.path}",
+        f"  input      {len(table)} rows ({args.trajectories}), {table.vehicle_count} vehicles, "
+        f"{timeline.rows} signal rows ({timeline.redundant_rows} redundant)",
+        f"  odd rows   {table.odd.describe()} (handled, not fatal)",
+        f"  output     {summary.describe()}",
+        f"  intersections {', '.join(str(i) for i in imap.intersection_ids)}, "
+        f"{len(imap.approaches)} approaches",
+    ]
+    for key, e in estimates.items():
+        (x0, y0), (x1, y1) = e.stop_bar
+        mid = np.mean([[x0, y0], [x1, y1]], axis=0)
+        lines.append(
+            f"  stop bar   I{key[0]} D{key[1]} M{key[2]} estimated at ({mid[0]:.1f}, {mid[1]:.1f}) m from "
+            f"{e.queue_heads} queue heads / {e.standing_rows} standing rows"
+        )
+    if map_out is not None:
+        lines.append(f"  map        completed map written to {map_out}")
+    lines.append(f"  time       {elapsed:.1f} s")
+    print("\n".join(lines), file=sys.stdout)
+    return 0
