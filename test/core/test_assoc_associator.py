@@ -182,6 +182,9 @@ def test_assoc_slow_vehicle_is_not_rejected_on_heading_and_small_negative_speed_
     by = states_by_id(ApproachAssociator(ONE).associate(frame, GREEN))
     assert set(by) == {1, 2}
     assert by[1].heading_rel_rad == pytest.approx(math.pi / 2)
+    # its heading is noise: the bumper is half a length ahead of the centre along the road
+    assert by[1].distance_to_stop_bar_m == pytest.approx(10.0 - L / 2)
+    assert by[1].lateral_offset_m == pytest.approx(-L / 2)  # the centre's, not swung by the heading
     assert by[2].speed_mps == 0.0
 
 

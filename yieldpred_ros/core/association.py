@@ -6,7 +6,8 @@ perception-input node and offline training/evaluation compute identical features
 Per object: the front bumper (centre + length/2 along the heading) is expressed in every
 approach's road frame at once (numpy, objects x approaches). Candidate approaches contain the
 front bumper (``Approach.contains`` with the lateral margin) and point the way the vehicle
-heads (unless it is nearly stopped, where perception headings are noise). Of several
+heads (unless it is nearly stopped, where perception headings are noise: then the bumper is
+placed along the approach rather than along the noisy heading). Of several
 candidates -- successive intersections of an arterial overlap: the downstream stretch of one
 and the upstream stretch of the next -- the one whose stop bar is next ahead wins; if the
 vehicle is past every candidate bar, the one passed most recently (a vehicle in the box keeps
@@ -267,21 +268,25 @@ class ApproachAssociator:
         # invalid rows are masked out below; zero them so numpy has nothing to warn about
         x, y, hdg, speed, accel, length = (np.where(valid, c, 0.0) for c in (x, y, hdg, speed, accel, length))
 
-        # front bumper in every approach frame: (n, a)
-        half = length / 2.0
-        fx = x + half * np.cos(hdg)
-        fy = y + half * np.sin(hdg)
-        dx = fx[:, None] - self._mx[None, :]
-        dy = fy[:, None] - self._my[None, :]
-        s = dx * self._ux + dy * self._uy
-        lat = -dx * self._uy + dy * self._ux
+        # centre in every approach frame: (n, a)
+        dx = x[:, None] - self._mx[None, :]
+        dy = y[:, None] - self._my[None, :]
+        s_c = dx * self._ux + dy * self._uy
+        l_c = -dx * self._uy + dy * self._ux
+        rel = _wrap(hdg[:, None] - self._heading[None, :])
+        dh = np.abs(rel)
+        heading_ok = dh <= cfg.heading_tolerance_rad
+        slow = (speed < cfg.heading_check_min_speed_mps)[:, None]
+        # front bumper along the vehicle heading; a slow vehicle whose heading disagrees with
+        # the approach (noise) gets its bumper along the approach instead
+        bumper_rel = np.where(heading_ok, rel, 0.0)
+        half = (length / 2.0)[:, None]
+        s = s_c + half * np.cos(bumper_rel)
+        lat = l_c + half * np.sin(bumper_rel)
         inside = (
             (s >= -self._upstream) & (s <= self._downstream)
             & (np.abs(lat) <= self._half_width + cfg.lateral_margin_m)
         )
-        dh = np.abs(_wrap(hdg[:, None] - self._heading[None, :]))
-        heading_ok = dh <= cfg.heading_tolerance_rad
-        slow = (speed < cfg.heading_check_min_speed_mps)[:, None]
         cand = inside & (heading_ok | slow) & valid[:, None]
 
         # rank: heading-consistent before slow-exempt; next bar ahead before bars passed
@@ -338,7 +343,7 @@ class ApproachAssociator:
             "lateral_offset_m": lat_r,
             "speed_mps": v,
             "accel_mps2": accel[rows],
-            "heading_rel_rad": _wrap(hdg[rows] - self._heading[a]),
+            "heading_rel_rad": rel[rows, a],
             "gap_m": gap,
             "leader_speed_mps": lead_v,
             "relative_speed_mps": rel_v,
