@@ -29,11 +29,11 @@ def vehicle_rows(
     v_class: int = 2,
     lane: int = 2,
     int_id: int = 1,
-) -> list[dict[str, float]]:
+) -> list[dict[str, float | str]]:
     """One vehicle driving straight along ``direction``'s axis; front-centre positions in feet."""
     ux, uy = NOMINAL[direction]
     x, y = start_xy_m
-    rows = []
+    rows: list[dict[str, float | str]] = []
     n = len(speeds_mps)
     for k, v in enumerate(speeds_mps):
         a = (speeds_mps[min(k + 1, n - 1)] - speeds_mps[max(k - 1, 0)]) / (0.2 if 0 < k < n - 1 else 0.1)

@@ -84,7 +84,7 @@ def test_standing_vehicle_keeps_its_last_heading(tmp_path: Path) -> None:
     rows = vehicle_rows(7, speeds_mps=speeds, start_xy_m=(0.0, 0.0), direction=1)
     rng = np.random.default_rng(0)
     for r in rows[40:]:
-        r["Local_Y"] += float(rng.normal(0.0, 0.1))
+        r["Local_Y"] = float(r["Local_Y"]) + float(rng.normal(0.0, 0.1))
     table = read_trajectories(write_trajectories(tmp_path / "t.csv", rows))
     heading = estimate_headings(table)
     assert np.allclose(heading, 0.0, atol=0.05)

@@ -284,28 +284,29 @@ class _open_reader:  # noqa: N801 - used like a function: with _open_reader(path
     """AnyReader with the yieldpred typestore, bag errors turned into InputDataError."""
 
     def __init__(self, path: Path) -> None:
-        from rosbags.highlevel import AnyReader
-
-        from yieldpred_ros.data.typestore import yieldpred_typestore
-
         if not path.exists():
             raise InputDataError("no such bag", path=str(path))
         if path.with_name(path.name + PARTIAL_SUFFIX).exists() and not (path / "metadata.yaml").exists():
             raise InputDataError("bag is incomplete (conversion still running or killed)", path=str(path))
-        self._reader = AnyReader([path], default_typestore=yieldpred_typestore())
         self._path = path
+        self._reader: Any = None
 
     def __enter__(self) -> Any:
-        from rosbags.highlevel import AnyReaderError
+        from rosbags.highlevel import AnyReader, AnyReaderError
+        from rosbags.rosbag2 import ReaderError
+
+        from yieldpred_ros.data.typestore import yieldpred_typestore
 
         try:
+            self._reader = AnyReader([self._path], default_typestore=yieldpred_typestore())
             self._reader.open()
-        except (AnyReaderError, OSError) as exc:
+        except (AnyReaderError, ReaderError, OSError) as exc:
             raise InputDataError(f"cannot open the bag: {exc}", path=str(self._path)) from None
         return self._reader
 
     def __exit__(self, *exc: object) -> None:
-        self._reader.close()
+        if self._reader is not None:
+            self._reader.close()
 
 
 def open_replay(path: Path | str) -> Replay:

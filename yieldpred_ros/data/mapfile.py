@@ -245,7 +245,11 @@ def _read_yaml(path: Path) -> tuple[str, object]:
         mark = exc.problem_mark or exc.context_mark
         line = None if mark is None else int(mark.line) + 1
         col = "" if mark is None else f"column {int(mark.column) + 1}: "
-        problem = " ".join(x for x in (exc.context, exc.problem) if x) or "invalid YAML"
+        context = exc.context or ""
+        cm = exc.context_mark
+        if context and cm is not None and cm is not mark:
+            context += f" (started at line {int(cm.line) + 1}, column {int(cm.column) + 1})"
+        problem = " ".join(x for x in (context, exc.problem) if x) or "invalid YAML"
         raise MapError(f"{col}YAML syntax error: {problem}", path=str(path), line=line) from None
     except yaml.YAMLError as exc:
         raise MapError(f"YAML error: {exc}", path=str(path)) from None
