@@ -469,3 +469,78 @@ def trajectories_from_msg(msg: Any) -> tuple[float, list[PredictedTrajectory]]:
             )
         )
     return stamp_s, out
+
+
+# --- visualisation --------------------------------------------------------------------
+
+#: RGB of each mode's path: pass green, stop red, unknown grey
+MODE_COLOURS: dict[Intention, tuple[float, float, float]] = {
+    Intention.PASS: (0.1, 0.8, 0.2),
+    Intention.STOP: (0.9, 0.15, 0.1),
+    Intention.UNKNOWN: (0.6, 0.6, 0.6),
+}
+
+
+def trajectory_markers_to_msg(
+    stamp_s: float,
+    predictions: Sequence[PredictedTrajectory],
+    marker_types: Any,
+    frame_id: str = "map",
+    lifetime_s: float = 0.5,
+    line_width_m: float = 0.4,
+) -> Any:
+    """visualization_msgs/MarkerArray of the predicted paths, for RViz and Foxglove.
+
+    One LINE_STRIP per vehicle and mode (namespace ``pass``/``stop``, id = vehicle id), coloured
+    by mode, alpha by the mode's probability (floor 0.15 so an unlikely mode stays visible); a
+    strip starts at the first predicted point (trajectories do not repeat the current state).
+    ``lifetime_s`` ~ one prediction period lets paths of vanished vehicles disappear; an empty
+    prediction set gives a single DELETEALL. ``marker_types`` needs ``Marker``, ``MarkerArray``
+    and ``Point`` attributes of rclpy classes (``visualization_msgs.msg``/``geometry_msgs.msg``):
+    markers are built field by field, which rosbags classes do not allow.
+    """
+    Marker, MarkerArray, Point = marker_types.Marker, marker_types.MarkerArray, marker_types.Point
+    out = MarkerArray()
+    if not predictions:
+        m = Marker()
+        m.header.frame_id = frame_id
+        m.action = Marker.DELETEALL
+        out.markers = [m]
+        return out
+    stamp = time_to_msg(stamp_s, marker_types)
+    sec, nanosec = math.floor(lifetime_s), round((lifetime_s - math.floor(lifetime_s)) * 1e9)
+    markers = []
+    for p in predictions:
+        m = Marker()
+        m.header.stamp = stamp
+        m.header.frame_id = frame_id
+        m.ns = p.mode.name.lower()
+        m.id = int(p.vehicle_id) % 2**31
+        m.type = Marker.LINE_STRIP
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = float(line_width_m)
+        r, g, b = MODE_COLOURS.get(p.mode, MODE_COLOURS[Intention.UNKNOWN])
+        prob = float(p.probability)
+        m.color.r, m.color.g, m.color.b = r, g, b
+        m.color.a = float(min(1.0, max(0.15, prob if math.isfinite(prob) else 0.15)))
+        m.lifetime.sec, m.lifetime.nanosec = int(sec), int(min(nanosec, 999_999_999))
+        m.points = [
+            Point(x=float(x), y=float(y), z=0.0)
+            for x, y in zip(p.x_m, p.y_m, strict=True)
+            if math.isfinite(float(x)) and math.isfinite(float(y))
+        ]
+        markers.append(m)
+    out.markers = markers
+    return out
+
+
+def rclpy_marker_namespace() -> Any:
+    """``Marker``/``MarkerArray``/``Point``/``Time`` rclpy classes for trajectory_markers_to_msg."""
+    import importlib
+    from types import SimpleNamespace
+
+    vis = importlib.import_module("visualization_msgs.msg")
+    geo = importlib.import_module("geometry_msgs.msg")
+    bi = importlib.import_module("builtin_interfaces.msg")
+    return SimpleNamespace(Marker=vis.Marker, MarkerArray=vis.MarkerArray, Point=geo.Point, Time=bi.Time)

@@ -1,0 +1,129 @@
+"""Intention node: ApproachStateArray -> IntentionArray, one array per input message.
+
+A thin adapter over ``core.intention.IntentionModel``: the whole array goes through one
+vectorised ``predict`` call, and the output carries the input's stamp (data time) and the
+model's version. A missing or unreadable model file stops the start with a sentence.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from yieldpred_ros import conversions
+from yieldpred_ros.core.errors import ModelFileError, YieldpredError
+from yieldpred_ros.ros import diagnostics as diag
+from yieldpred_ros.ros import qos, topics
+from yieldpred_ros.ros.params import ParamGuard, ParamSpec, common_specs, declare
+
+NODE_NAME = "intention"
+
+SPECS: list[ParamSpec] = [
+    *common_specs(),
+    ParamSpec("model_file", "", "intention model JSON; empty = config/models/intention.json", read_only=True),
+]
+
+
+def resolve_model_file(value: str, default_name: str) -> Path:
+    """The parameter's path, or the shipped model when it is empty."""
+    if value:
+        return Path(value).expanduser()
+    from yieldpred_ros.ros.runner import default_model_dir
+
+    return default_model_dir() / default_name
+
+
+def load_intention_model(path: Path) -> Any:
+    """``IntentionModel.load`` with every failure turned into one ModelFileError sentence."""
+    if not path.is_file():
+        raise ModelFileError(f"intention model file {path} does not exist (parameter model_file)")
+    try:
+        from yieldpred_ros.core.intention import IntentionModel
+    except ImportError as exc:
+        raise ModelFileError(
+            f"cannot load {path}: the intention model code is not available ({exc})"
+        ) from exc
+    try:
+        return IntentionModel.load(path)
+    except YieldpredError as exc:
+        raise ModelFileError(f"intention model file {path} is unusable: {exc}") from exc
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ModelFileError(f"intention model file {path} is unusable: {type(exc).__name__}: {exc}") from exc
+
+
+class IntentionNode(Node):
+    """approach_states -> intentions (+ /diagnostics)."""
+
+    def __init__(
+        self,
+        *,
+        context: Context | None = None,
+        parameter_overrides: Sequence[Parameter] | None = None,
+        node_name: str = NODE_NAME,
+    ) -> None:
+        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
+        values = declare(self, SPECS)
+        path = resolve_model_file(str(values["model_file"]), "intention.json")
+        self._model = load_intention_model(path)
+        self._version = str(getattr(self._model, "version", ""))
+        self._params = ParamGuard(self, SPECS, values)
+        self._types = conversions.rclpy_namespace()
+        self._diag = diag.NodeDiagnostics(self)
+        self._diag.gauge("model", f"{path} (version {self._version})")
+        self._last_stamp = -math.inf
+        self._pub = self.create_publisher(self._types.IntentionArray, topics.INTENTIONS, qos.INTENTIONS_QOS)
+        self.create_subscription(
+            self._types.ApproachStateArray, topics.APPROACH_STATES, self._on_states, qos.APPROACH_STATES_QOS
+        )
+
+    def _on_states(self, msg: Any) -> None:
+        t0 = time.perf_counter()
+        self._diag.tick(topics.APPROACH_STATES)
+        try:
+            stamp, states = conversions.approach_states_from_msg(msg)
+        except (YieldpredError, ValueError) as exc:
+            self._diag.issue("undecodable approach states", str(exc))
+            return
+        if stamp < self._last_stamp - 5.0:
+            self._diag.issue("time jumped back", f"{self._last_stamp - stamp:.1f} s; accepted", level=diag.OK)
+        elif stamp < self._last_stamp:
+            self._diag.issue(
+                "timestamp went backwards", f"stamp {stamp:.3f} s < {self._last_stamp:.3f} s; dropped"
+            )
+            return
+        self._last_stamp = stamp
+        try:
+            estimates = self._model.predict(states)
+        except Exception as exc:  # a model bug on odd input must not kill the node
+            self._diag.issue("prediction failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
+            return
+        out = conversions.intentions_to_msg(
+            stamp, estimates, self._types, self._version, str(self._params.values["frame_id"])
+        )
+        self._pub.publish(out)
+        self._report(estimates)
+        self._diag.cycle("intention", time.perf_counter() - t0)
+
+    def _report(self, estimates: Sequence[Any]) -> None:
+        sources: Mapping[Any, int] = Counter(getattr(e.source, "name", str(e.source)) for e in estimates)
+        self._diag.gauge("vehicles", len(estimates))
+        self._diag.gauge("by source", ", ".join(f"{k}: {v}" for k, v in sorted(sources.items())) or "-")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from yieldpred_ros.ros.runner import node_main
+
+    return node_main(IntentionNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

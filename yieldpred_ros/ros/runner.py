@@ -1,0 +1,111 @@
+"""Start nodes in one process with a MultiThreadedExecutor; clean exit on Ctrl-C and SIGTERM.
+
+The same function serves ``yieldpred run`` (three nodes, optionally a recorder) and each
+node's own console script (``ros2 run yieldpred_ros intention_node``). A node that cannot
+start (missing model, bad map, out-of-range parameter) raises a ``YieldpredError``; it is
+printed as one sentence and the process exits with code 1, without a trace.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from yieldpred_ros.core.errors import YieldpredError
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+PACKAGE = "yieldpred_ros"
+
+NodeFactory = Callable[..., Any]
+
+
+def share_dir() -> Path:
+    """``config/`` and ``launch/`` live here: the source checkout, else the install's share."""
+    if (REPO_ROOT / "config" / "yieldpred.yaml").exists():
+        return REPO_ROOT
+    for prefix in [sys.prefix, *os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)]:
+        candidate = Path(prefix) / "share" / PACKAGE
+        if (candidate / "config").exists():
+            return candidate
+    return REPO_ROOT
+
+
+def default_params_file() -> Path:
+    return share_dir() / "config" / "yieldpred.yaml"
+
+
+def default_model_dir() -> Path:
+    return share_dir() / "config" / "models"
+
+
+def ros_args(
+    params_file: str | Path | None = None,
+    namespace: str | None = None,
+    extra: Sequence[str] = (),
+) -> list[str]:
+    """Command-line arguments for rclpy.init: params file and namespace remap."""
+    args = ["yieldpred", "--ros-args"]
+    if params_file:
+        args += ["--params-file", str(params_file)]
+    if namespace:
+        ns = "/" + namespace.strip("/")
+        args += ["-r", f"__ns:={ns}"]
+    args += list(extra)
+    return args
+
+
+def spin_nodes(
+    factories: Sequence[NodeFactory],
+    args: Sequence[str] | None = None,
+    *,
+    num_threads: int | None = None,
+    on_started: Callable[[list[Any]], None] | None = None,
+) -> int:
+    """Init rclpy with ``args``, build the nodes, spin until shutdown; returns an exit code."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.utilities import try_shutdown
+
+    context = Context()
+    rclpy.init(args=list(args) if args is not None else sys.argv, context=context)
+    nodes: list[Any] = []
+    executor = None
+    code = 0
+    try:
+        try:
+            for factory in factories:
+                nodes.append(factory(context=context))
+        except YieldpredError as exc:
+            print(f"yieldpred: error: {exc}", file=sys.stderr)
+            return 1
+        executor = MultiThreadedExecutor(num_threads=num_threads or max(2, len(nodes) + 1), context=context)
+        for node in nodes:
+            executor.add_node(node)
+        if on_started is not None:
+            on_started(nodes)
+        with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+            executor.spin()
+    finally:
+        for node in reversed(nodes):
+            close = getattr(node, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:  # one node failing to close must not block the rest
+                    print(f"yieldpred: warning: closing {node.get_name()}: {exc}", file=sys.stderr)
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+        for node in nodes:
+            node.destroy_node()
+        try_shutdown(context=context)
+    return code
+
+
+def node_main(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
+    """Console-script body for one node (``ros2 run yieldpred_ros <node>``)."""
+    return spin_nodes([factory], argv if argv is not None else sys.argv)

@@ -1,0 +1,44 @@
+"""Topic names, declared once. Relative names resolve under the node namespace.
+
+``yieldpred replay BAG --namespace /rsu1`` publishes ``/rsu1/tracked_objects`` and so on, which
+is exactly what ``yieldpred run --namespace /rsu1`` subscribes to. Bags store absolute names
+(``/tracked_objects``); :func:`bag_to_relative` maps a recorded name back to the relative one so
+a replay can be re-rooted under any namespace.
+"""
+
+from __future__ import annotations
+
+TRACKED_OBJECTS = "tracked_objects"
+SPAT = "spat"
+INTERSECTION_MAP = "intersection_map"
+APPROACH_STATES = "approach_states"
+INTENTIONS = "intentions"
+PREDICTED_TRAJECTORIES = "predicted_trajectories"
+TRAJECTORY_MARKERS = "predicted_trajectories/markers"
+#: absolute on purpose: aggregators (diagnostic_aggregator, Foxglove) listen here
+DIAGNOSTICS = "/diagnostics"
+#: absolute on purpose: rclpy's TimeSource subscribes to /clock regardless of namespace
+CLOCK = "/clock"
+
+#: inputs of the node chain, in the order a bag usually lists them
+INPUT_TOPICS: tuple[str, ...] = (INTERSECTION_MAP, SPAT, TRACKED_OBJECTS)
+#: outputs (what `yieldpred run --record` records)
+OUTPUT_TOPICS: tuple[str, ...] = (APPROACH_STATES, INTENTIONS, PREDICTED_TRAJECTORIES)
+
+
+def bag_to_relative(topic: str, namespace: str = "") -> str:
+    """``/rsu1/spat`` recorded under ``/rsu1`` -> ``spat``; ``/diagnostics`` and ``/clock`` stay."""
+    if topic in (DIAGNOSTICS, CLOCK):
+        return topic
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    if ns and topic.startswith(ns + "/"):
+        topic = topic[len(ns) :]
+    return topic.lstrip("/")
+
+
+def resolve(topic: str, namespace: str = "") -> str:
+    """Fully qualified name of ``topic`` under ``namespace`` (what a node there would use)."""
+    if topic.startswith("/"):
+        return topic
+    ns = namespace.strip("/")
+    return f"/{ns}/{topic}" if ns else f"/{topic}"

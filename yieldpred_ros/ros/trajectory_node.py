@@ -1,0 +1,273 @@
+"""Trajectory node: approach states + intentions -> PredictedTrajectoryArray and path markers.
+
+A thin adapter over ``core.trajectory.TrajectoryPredictor``. Every approach-state message is
+``observe``d (the per-driver lambda is estimated from history). Prediction runs on a cadence of
+``period_s`` of *data* time, not wall time: when the intentions for stamp t arrive (they carry
+the stamp of the states they were computed from) and t is at least ``period_s`` after the last
+prediction, the states of stamp t and those intentions are predicted together. A replay at any
+rate -- or through the offline evaluation -- therefore produces the same predictions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import sys
+import time
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from yieldpred_ros import conversions
+from yieldpred_ros.core.errors import ModelFileError, YieldpredError
+from yieldpred_ros.core.geometry import IntersectionMap
+from yieldpred_ros.ros import diagnostics as diag
+from yieldpred_ros.ros import qos, topics
+from yieldpred_ros.ros.intention_node import resolve_model_file
+from yieldpred_ros.ros.params import ParamGuard, ParamSpec, Value, common_specs, declare
+from yieldpred_ros.ros.perception_node import load_map_file
+
+NODE_NAME = "trajectory"
+_BUFFER = 64  # stamps of states/intentions kept while waiting for their partner
+
+SPECS: list[ParamSpec] = [
+    *common_specs(),
+    ParamSpec(
+        "weights_file", "", "trajectory weights JSON; empty = config/models/trajectory.json", read_only=True
+    ),
+    ParamSpec(
+        "map_file",
+        "",
+        "map YAML; empty = take the map from the latched intersection_map topic",
+        read_only=True,
+    ),
+    ParamSpec("period_s", 0.5, "prediction cadence in data time [s]", 0.1, 10.0),
+    ParamSpec("horizon_s", 3.0, "prediction horizon [s] (PredictorConfig.horizon_s)", 0.5, 10.0),
+    ParamSpec(
+        "max_vehicles", 300, "vehicles predicted per cycle at most (nearest the stop bar first)", 1, 5000
+    ),
+    ParamSpec("marker_line_width_m", 0.4, "width of the path markers [m]", 0.01, 5.0),
+]
+
+
+def _trajectory_api() -> Any:
+    """core.trajectory, imported by name: its predictor is built in parallel with this node."""
+    return importlib.import_module("yieldpred_ros.core.trajectory")
+
+
+def load_weights(path: Path) -> Any:
+    if not path.is_file():
+        raise ModelFileError(f"trajectory weights file {path} does not exist (parameter weights_file)")
+    api = _trajectory_api()
+    if not hasattr(api, "TrajectoryWeights"):
+        raise ModelFileError(f"cannot load {path}: the trajectory predictor code is not available")
+    try:
+        return api.TrajectoryWeights.load(path)
+    except YieldpredError as exc:
+        raise ModelFileError(f"trajectory weights file {path} is unusable: {exc}") from exc
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ModelFileError(
+            f"trajectory weights file {path} is unusable: {type(exc).__name__}: {exc}"
+        ) from exc
+
+
+def predictor_config(values: Mapping[str, Value]) -> Any:
+    """PredictorConfig with the node parameters that it has fields for."""
+    cls = _trajectory_api().PredictorConfig
+    names = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {k: values[k] for k in ("horizon_s", "max_vehicles") if k in names}
+    return cls(**kwargs)
+
+
+class TrajectoryNode(Node):
+    """approach_states + intentions -> predicted_trajectories (+ markers, /diagnostics)."""
+
+    def __init__(
+        self,
+        *,
+        context: Context | None = None,
+        parameter_overrides: Sequence[Parameter] | None = None,
+        node_name: str = NODE_NAME,
+    ) -> None:
+        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
+        values = declare(self, SPECS)
+        self._weights_path = resolve_model_file(str(values["weights_file"]), "trajectory.json")
+        self._weights = load_weights(self._weights_path)
+        self._params = ParamGuard(self, SPECS, values, check=self._check, apply=self._apply)
+        self._types = conversions.rclpy_namespace()
+        self._markers = conversions.rclpy_marker_namespace()
+        self._diag = diag.NodeDiagnostics(self)
+        self._diag.gauge("weights", str(self._weights_path))
+        self._predictor: Any = None
+        self._states: OrderedDict[int, list[Any]] = OrderedDict()
+        self._intentions: OrderedDict[int, list[Any]] = OrderedDict()
+        self._last_prediction_key: int | None = None
+        self._last_states_s = -math.inf
+        if values["map_file"]:
+            self._set_map(load_map_file(str(values["map_file"])))
+        else:
+            self._diag.condition("map", diag.WARN, "no intersection map received yet")
+            self.create_subscription(
+                self._types.IntersectionMap, topics.INTERSECTION_MAP, self._on_map, qos.MAP_QOS
+            )
+        self._pub = self.create_publisher(
+            self._types.PredictedTrajectoryArray, topics.PREDICTED_TRAJECTORIES, qos.TRAJECTORIES_QOS
+        )
+        self._marker_pub = self.create_publisher(
+            self._markers.MarkerArray, topics.TRAJECTORY_MARKERS, qos.MARKERS_QOS
+        )
+        self.create_subscription(
+            self._types.ApproachStateArray, topics.APPROACH_STATES, self._on_states, qos.APPROACH_STATES_QOS
+        )
+        self.create_subscription(
+            self._types.IntentionArray, topics.INTENTIONS, self._on_intentions, qos.INTENTIONS_QOS
+        )
+
+    # -- parameters / map -------------------------------------------------------------------
+
+    @staticmethod
+    def _check(values: Mapping[str, Value]) -> str | None:
+        try:
+            predictor_config(values)
+        except (YieldpredError, ValueError, TypeError) as exc:
+            return str(exc)
+        return None
+
+    def _apply(self, values: Mapping[str, Value]) -> None:
+        if self._predictor is not None:
+            self._set_map(self._predictor_map, values)
+
+    def _set_map(self, imap: IntersectionMap, values: Mapping[str, Value] | None = None) -> None:
+        api = _trajectory_api()
+        self._predictor_map = imap
+        self._predictor = api.TrajectoryPredictor(
+            self._weights, imap, predictor_config(values or self._params.values)
+        )
+        self._diag.condition("map", diag.OK)
+
+    def _on_map(self, msg: Any) -> None:
+        try:
+            imap = conversions.map_from_msg(msg)
+        except (YieldpredError, ValueError) as exc:
+            self._diag.issue("bad map", str(exc), level=diag.ERROR)
+            return
+        self._set_map(imap)
+
+    # -- inputs -----------------------------------------------------------------------------
+
+    @staticmethod
+    def _key(stamp_s: float) -> int:
+        return round(stamp_s * 1e6)  # microseconds: the stamps' real resolution, exact dict key
+
+    def _remember(self, buf: OrderedDict[int, list[Any]], key: int, value: list[Any]) -> None:
+        buf[key] = value
+        while len(buf) > _BUFFER:
+            buf.popitem(last=False)
+
+    def _on_states(self, msg: Any) -> None:
+        self._diag.tick(topics.APPROACH_STATES)
+        try:
+            stamp, states = conversions.approach_states_from_msg(msg)
+        except (YieldpredError, ValueError) as exc:
+            self._diag.issue("undecodable approach states", str(exc))
+            return
+        if stamp < self._last_states_s - 5.0:
+            self._reset("time jumped back; predictor history cleared")
+        elif stamp < self._last_states_s:
+            self._diag.issue("timestamp went backwards", f"approach states at {stamp:.3f} s; dropped")
+            return
+        self._last_states_s = stamp
+        if self._predictor is None:
+            return
+        try:
+            self._predictor.observe(states)
+        except Exception as exc:  # bad history for one vehicle must not kill the node
+            self._diag.issue("observe failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
+        key = self._key(stamp)
+        self._remember(self._states, key, states)
+        self._maybe_predict(key)
+
+    def _on_intentions(self, msg: Any) -> None:
+        self._diag.tick(topics.INTENTIONS)
+        try:
+            stamp, _version, estimates = conversions.intentions_from_msg(msg)
+        except (YieldpredError, ValueError) as exc:
+            self._diag.issue("undecodable intentions", str(exc))
+            return
+        key = self._key(stamp)
+        self._remember(self._intentions, key, estimates)
+        self._maybe_predict(key)
+
+    def _reset(self, why: str) -> None:
+        self._diag.issue("time jumped back", why, level=diag.OK)
+        self._states.clear()
+        self._intentions.clear()
+        self._last_prediction_key = None
+        if self._predictor is not None:
+            self._set_map(self._predictor_map)
+
+    # -- prediction -------------------------------------------------------------------------
+
+    def _maybe_predict(self, key: int) -> None:
+        if self._predictor is None or key not in self._states or key not in self._intentions:
+            return
+        period_us = round(float(self._params.values["period_s"]) * 1e6)
+        if self._last_prediction_key is not None and key - self._last_prediction_key < period_us:
+            return
+        self._last_prediction_key = key
+        states = self._states[key]
+        by_vehicle = {e.vehicle_id: e for e in self._intentions[key]}
+        now_s = key * 1e-6
+        t0 = time.perf_counter()
+        try:
+            predictions = self._predictor.predict(states, by_vehicle, now_s)
+            self._predictor.expire(now_s)
+        except Exception as exc:  # a solver bug must not kill the node; say so and go on
+            self._diag.issue("prediction failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
+            return
+        elapsed = time.perf_counter() - t0
+        frame_id = str(self._params.values["frame_id"])
+        self._pub.publish(conversions.trajectories_to_msg(now_s, predictions, self._types, frame_id))
+        self._marker_pub.publish(
+            conversions.trajectory_markers_to_msg(
+                now_s,
+                predictions,
+                self._markers,
+                frame_id,
+                lifetime_s=float(self._params.values["period_s"]) * 1.5,
+                line_width_m=float(self._params.values["marker_line_width_m"]),
+            )
+        )
+        self._diag.cycle("trajectory", elapsed)
+        self._report(predictions)
+
+    def _report(self, predictions: Sequence[Any]) -> None:
+        d = self._diag
+        d.gauge("vehicles predicted", len({p.vehicle_id for p in predictions}))
+        fallbacks = [p for p in predictions if getattr(p, "fallback", False)]
+        d.gauge("fallbacks last cycle", len(fallbacks))
+        if fallbacks:
+            d.issue(
+                "solver fallback",
+                f"vehicle {fallbacks[0].vehicle_id}: {fallbacks[0].status}",
+                count=len(fallbacks),
+            )
+        stats = getattr(self._predictor, "last_stats", None) or {}
+        for k, v in sorted(dict(stats).items()):
+            d.gauge(f"predictor {k}", v)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from yieldpred_ros.ros.runner import node_main
+
+    return node_main(TrajectoryNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
