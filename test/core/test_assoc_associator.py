@@ -13,6 +13,7 @@ from yieldpred_ros.core.association import (
     ApproachAssociator,
     Association,
     AssociationConfig,
+    associate,
     reason_category,
     time_to_intersection,
 )
@@ -280,3 +281,10 @@ def test_assoc_200_vehicles_16_approaches_is_fast() -> None:
         associator.associate(frame, snaps)
         best = min(best, time.perf_counter() - t0)
     assert best < 5e-3
+
+
+def test_assoc_one_shot_function_matches_the_associator() -> None:
+    frame = TrackedObjectFrame(5.0, (car(1, -30.0), car(2, -500.0)))
+    got = associate(frame, GREEN, ONE)
+    assert [s.vehicle_id for s in got.states] == [1] and got.unassociated_ids == (2,)
+    assert got.states[0].distance_to_stop_bar_m == pytest.approx(30.0)

@@ -481,3 +481,14 @@ class ApproachAssociator:
             # a stale-but-accepted snapshot can put the planned end in the past: clamp to 0
             remaining[j] = left if math.isnan(left) else max(left, 0.0)
         return phase, elapsed, remaining, tuple(stale)
+
+
+def associate(
+    frame: TrackedObjectFrame,
+    spat: Mapping[int, SpatSnapshot],
+    intersection_map: IntersectionMap,
+    config: AssociationConfig | None = None,
+) -> Association:
+    """One-shot form of ``ApproachAssociator(map, config).associate(frame, spat)``
+    (docs/CONTRACTS.md); keep an ApproachAssociator for a stream of frames."""
+    return ApproachAssociator(intersection_map, config).associate(frame, spat)
