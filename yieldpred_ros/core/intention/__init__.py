@@ -15,6 +15,7 @@ from yieldpred_ros.core.intention.evidence import (
 from yieldpred_ros.core.intention.model import IntentionArrays, IntentionModel
 from yieldpred_ros.core.intention.naive import NaiveConfig, NaivePredictor, max_travel_distance
 from yieldpred_ros.core.intention.training import (
+    DEFAULT_SELECTION_GRID,
     CrossValidationResult,
     IntentionTrainingConfig,
     cross_validate,
@@ -23,6 +24,7 @@ from yieldpred_ros.core.intention.training import (
 )
 
 __all__ = [
+    "DEFAULT_SELECTION_GRID",
     "CompiledNetwork",
     "CrossValidationResult",
     "EvidenceColumns",

@@ -244,6 +244,15 @@ def cross_validate(
     return CrossValidationResult(config, acc, ll, brier, int(ok.sum()))
 
 
+#: Grid for ``select_config`` on training vehicles: prior strength x time-to-intersection
+#: resolution (the node that carries most of the signal). 9 fits x folds; a few seconds.
+DEFAULT_SELECTION_GRID: tuple[dict[str, Any], ...] = tuple(
+    {"equivalent_sample_size": ess, "bins_time_to_intersection": bins}
+    for ess in (5.0, 20.0, 100.0)
+    for bins in (4, 6, 8)
+)
+
+
 def select_config(
     episodes: Sequence[YellowEpisode],
     base: IntentionTrainingConfig,
