@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+#: Longest plausible signal cycle [s]: signal changes ending longer than this before the first
+#: trajectory row cannot describe it (typically a time-zone or epoch mistake).
+MAX_CYCLE_S = 300.0
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -57,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from yieldpred_ros.core.errors import ConfigError, InputDataError
-    from yieldpred_ros.data.bagio import write_replay
+    from yieldpred_ros.data.bagio import PARTIAL_SUFFIX, write_replay
     from yieldpred_ros.data.mapfile import dump_map, load_map_spec
     from yieldpred_ros.data.ngsim import check_map_covers, read_trajectories, tracked_frames
     from yieldpred_ros.data.signal_timing import read_signals
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     table = read_trajectories(args.trajectories, progress=progress)
 
     t_lo, t_hi = float(table.stamp_s.min()), float(table.stamp_s.max())
-    if not (timeline.start_s <= t_hi and timeline.end_s >= t_lo - 3600.0):
+    if not (timeline.start_s <= t_hi and timeline.end_s >= t_lo - MAX_CYCLE_S):
         raise InputDataError(
             f"signal changes span Global_Time {timeline.start_s * 1000:.0f}..{timeline.end_s * 1000:.0f} ms "
             f"but the trajectories {t_lo * 1000:.0f}..{t_hi * 1000:.0f} ms: they do not overlap "
@@ -91,11 +95,6 @@ def run(args: argparse.Namespace) -> int:
     imap = spec.complete({k: e.stop_bar for k, e in estimates.items()})
     if not args.allow_unmapped:
         check_map_covers(table, imap, str(args.map))
-    map_out = None
-    if estimates:
-        map_out = args.map_out or out.with_name(out.name + ".map.yaml")
-        dump_map(imap, map_out, units=spec.units)
-
     frames = tracked_frames(table, imap)
     summary = write_replay(
         out,
@@ -106,6 +105,12 @@ def run(args: argparse.Namespace) -> int:
         overwrite=args.force,
         total_frames=len(table.frame_times_ms()),
     )
+    map_out = None
+    if estimates:  # only once the bag is complete, so a failed run leaves nothing behind
+        map_out = args.map_out or out.with_name(out.name + ".map.yaml")
+        tmp = map_out.with_name(map_out.name + PARTIAL_SUFFIX)
+        dump_map(imap, tmp, units=spec.units)
+        tmp.replace(map_out)
     elapsed = time.monotonic() - t_start
     lines = [
         f"yieldpred convert: wrote {summary.path}",
