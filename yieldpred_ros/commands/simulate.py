@@ -1,0 +1,61 @@
+"""`yieldpred simulate`: run the SUMO Lankershim-like corridor and write NGSIM-shaped files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = (
+        "Writes OUT/trajectories.csv (NGSIM trajectory columns, US units, front-bumper position), "
+        "OUT/signals.csv (one row per G/Y/R change per intersection, direction and movement) and "
+        "OUT/map.yaml (stop bars in the trajectories' Local frame). The files appear only once the "
+        "run is complete. Example: yieldpred simulate --out out/sim --minutes 30 --seed 1"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output directory (created)")
+    parser.add_argument(
+        "--minutes",
+        type=float,
+        default=30.0,
+        help="simulated minutes to record after the warm-up (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=1, help="seed of demand, drivers and SUMO (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--demand-vph",
+        type=float,
+        default=1250.0,
+        help="arrivals per hour per direction at each end of the arterial (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--warmup-s",
+        type=float,
+        default=180.0,
+        help="simulated seconds before recording starts (default: %(default)s)",
+    )
+    parser.add_argument("--overwrite", action="store_true", help="replace simulation output already in --out")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from yieldpred_ros.core.errors import ConfigError
+    from yieldpred_ros.data.sumo_corridor import SimulationConfig, simulate_corridor
+
+    if not 0.0 <= args.warmup_s <= 3600.0:
+        raise ConfigError(f"--warmup-s must be in [0, 3600] s, got {args.warmup_s:g}")
+    config = SimulationConfig(warmup_s=float(args.warmup_s))
+    config = replace(config, demand=replace(config.demand, arterial_vph=float(args.demand_vph)))
+    summary = simulate_corridor(
+        args.out,
+        minutes=args.minutes,
+        seed=args.seed,
+        config=config,
+        overwrite=args.overwrite,
+        progress=not args.no_progress,
+    )
+    print(summary.describe())
+    return 0
