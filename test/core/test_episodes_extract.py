@@ -132,6 +132,13 @@ def test_episodes_red_end_observed_or_planned() -> None:
     assert math.isnan(passed.red_end_s)
 
 
+def test_episodes_truncated_yellow_is_not_an_onset() -> None:
+    tr = track(5.0, 16.0, 60.0, 5.0)
+    short = EpisodeConfig(min_yellow_duration_s=3.6)
+    assert one(tr, short) == ([], {"yellow too short (truncated phase)": 1})
+    assert one(tr, EpisodeConfig(min_yellow_duration_s=3.4))[0] == [Intention.STOP]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -139,6 +146,7 @@ def test_episodes_red_end_observed_or_planned() -> None:
         ({"label_threshold_m": math.nan}, "label_threshold_m"),
         ({"max_onset_lag_s": -0.1}, "max_onset_lag_s"),
         ({"min_yellow_rows": 0}, "min_yellow_rows"),
+        ({"min_yellow_duration_s": -1.0}, "min_yellow_duration_s"),
         ({"movements": ()}, "movements"),
         ({"stopped_speed_mps": -1.0}, "stopped_speed_mps"),
     ],

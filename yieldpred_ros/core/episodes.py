@@ -177,6 +177,9 @@ class EpisodeConfig:
     decision context at onset is unobserved)."""
     min_yellow_rows: int = 5
     """Fewest track rows inside [yellow_start, yellow_end) for an episode."""
+    min_yellow_duration_s: float = 2.5
+    """Shorter yellows are not real onsets (US yellows last >= 3 s) but phases truncated where
+    the recording or the signal log begins; their 'onset' is not the signal's."""
     stopped_upstream_is_stop: bool = True
     """Also label STOP a vehicle standing still upstream of the bar at yellow end even within
     the threshold (it stopped at the bar; the paper's rule alone would call it PASS)."""
@@ -197,6 +200,10 @@ class EpisodeConfig:
             raise ConfigError(f"EpisodeConfig.label_threshold_m = {self.label_threshold_m!r} is not finite")
         if not (math.isfinite(self.max_onset_lag_s) and self.max_onset_lag_s >= 0.0):
             raise ConfigError(f"EpisodeConfig.max_onset_lag_s = {self.max_onset_lag_s!r} must be >= 0")
+        if not (math.isfinite(self.min_yellow_duration_s) and self.min_yellow_duration_s >= 0.0):
+            raise ConfigError(
+                f"EpisodeConfig.min_yellow_duration_s = {self.min_yellow_duration_s!r} must be >= 0"
+            )
         if self.min_yellow_rows < 1:
             raise ConfigError(f"EpisodeConfig.min_yellow_rows = {self.min_yellow_rows!r} must be >= 1")
         if not self.movements:
@@ -311,6 +318,8 @@ def _episode(tr: ApproachTrack, r0: int, r1: int, cfg: EpisodeConfig) -> YellowE
         return "yellow end unknown"
     if not (y_start < y_end < y_start + 15.0):
         return "inconsistent yellow timing"
+    if y_end - y_start < cfg.min_yellow_duration_s:
+        return "yellow too short (truncated phase)"
     in_yellow = int(np.count_nonzero((t >= y_start - _EPS_S) & (t < y_end - _EPS_S)))
     if in_yellow < cfg.min_yellow_rows:
         return "too few rows during the yellow"
