@@ -64,11 +64,17 @@ def spin_nodes(
     *,
     num_threads: int | None = None,
     on_started: Callable[[list[Any]], None] | None = None,
+    duration_s: float | None = None,
 ) -> int:
-    """Init rclpy with ``args``, build the nodes, spin until shutdown; returns an exit code."""
+    """Init rclpy with ``args``, build the nodes, spin until shutdown; returns an exit code.
+
+    ``duration_s`` stops after that many wall seconds (recording a fixed span, tests). Nodes
+    with a ``close()`` method (the recorder) are closed before they are destroyed.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.task import Future
     from rclpy.utilities import try_shutdown
 
     context = Context()
@@ -89,7 +95,11 @@ def spin_nodes(
         if on_started is not None:
             on_started(nodes)
         with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
-            executor.spin()
+            if duration_s is None:
+                executor.spin()
+            else:
+                never = Future()  # type: ignore[no-untyped-call]
+                executor.spin_until_future_complete(never, timeout_sec=duration_s)
     finally:
         for node in reversed(nodes):
             close = getattr(node, "close", None)

@@ -42,3 +42,25 @@ def resolve(topic: str, namespace: str = "") -> str:
         return topic
     ns = namespace.strip("/")
     return f"/{ns}/{topic}" if ns else f"/{topic}"
+
+
+#: message type of each known topic (lets the recorder subscribe before any publisher exists)
+TOPIC_TYPES: dict[str, str] = {
+    TRACKED_OBJECTS: "yieldpred_msgs/msg/TrackedObjectArray",
+    SPAT: "yieldpred_msgs/msg/SignalPhaseAndTiming",
+    INTERSECTION_MAP: "yieldpred_msgs/msg/IntersectionMap",
+    APPROACH_STATES: "yieldpred_msgs/msg/ApproachStateArray",
+    INTENTIONS: "yieldpred_msgs/msg/IntentionArray",
+    PREDICTED_TRAJECTORIES: "yieldpred_msgs/msg/PredictedTrajectoryArray",
+    TRAJECTORY_MARKERS: "visualization_msgs/msg/MarkerArray",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+}
+
+
+def message_class(type_name: str) -> object:
+    """rclpy class of ``pkg/msg/Name`` (imported lazily: only ROS-side code calls this)."""
+    import importlib
+
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)

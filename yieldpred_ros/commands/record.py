@@ -1,0 +1,42 @@
+"""`yieldpred record BAG --topics T1 T2 ...`: record topics into a rosbag2 MCAP folder."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+
+from yieldpred_ros.ros import topics
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", help="output bag folder (written as BAG.partial, renamed when done)")
+    parser.add_argument(
+        "--topics",
+        nargs="+",
+        default=[*topics.OUTPUT_TOPICS, topics.DIAGNOSTICS],
+        help="topics, relative names resolve under --namespace (default: the prediction outputs)",
+    )
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--namespace", default="", help="namespace of the nodes to record, e.g. /rsu1")
+    parser.add_argument("--overwrite", action="store_true", help="replace BAG if it exists")
+
+
+def run(args: argparse.Namespace) -> int:
+    from yieldpred_ros.ros.recorder import Recorder
+    from yieldpred_ros.ros.runner import ros_args, spin_nodes
+
+    holder: list[Recorder] = []
+
+    def report(nodes: list[object]) -> None:
+        holder.extend(n for n in nodes if isinstance(n, Recorder))
+        print(f"record: writing {args.bag} ({', '.join(args.topics)}); Ctrl-C to stop", file=sys.stderr)
+
+    factory = functools.partial(Recorder, args.bag, args.topics, overwrite=args.overwrite)
+    code = spin_nodes(
+        [factory], ros_args(namespace=args.namespace), on_started=report, duration_s=args.duration
+    )
+    for rec in holder:
+        counts = ", ".join(f"{t}: {n}" for t, n in sorted(rec.counts.items()))
+        print(f"record: {rec.bag_path}: {counts}", file=sys.stderr)
+    return code
