@@ -89,11 +89,13 @@ def typestore_namespace(store: Any) -> MessageTypes:
 
 
 def time_to_msg(stamp_s: float, types: MessageTypes) -> Any:
-    sec = math.floor(stamp_s)
-    nanosec = round((stamp_s - sec) * 1e9)
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    return types.Time(sec=int(sec), nanosec=int(nanosec))
+    """Seconds to builtin_interfaces/Time, rounded to the microsecond.
+
+    An epoch-sized double carries ~0.2 us of noise; rounding keeps 0.1 s frames exact.
+    """
+    micros = round(stamp_s * 1e6)
+    sec, rem = divmod(micros, 1_000_000)
+    return types.Time(sec=int(sec), nanosec=int(rem) * 1000)
 
 
 def time_from_msg(msg: Any) -> float:

@@ -183,3 +183,12 @@ def test_trajectories_roundtrip(roundtrip) -> None:  # type: ignore[no-untyped-d
     assert (p.mode, p.fallback, p.status) == (q.mode, q.fallback, q.status)
     np.testing.assert_allclose(p.x_m, q.x_m)
     np.testing.assert_allclose(p.speed_mps, q.speed_mps)
+
+
+@pytest.mark.parametrize("stamp", [1118846980.1, 1118846980.3, 1118846980.9, 0.0, 12.5])
+def test_epoch_stamps_keep_whole_frames(stamp: float) -> None:
+    msg = conv.time_to_msg(stamp, conv.typestore_namespace(yieldpred_typestore()))
+    assert msg.nanosec % 1000 == 0
+    assert msg.nanosec < 1_000_000_000
+    assert msg.sec + msg.nanosec * 1e-9 == pytest.approx(stamp, abs=1e-6)
+    assert round(stamp * 10) % 10 == msg.nanosec // 100_000_000
