@@ -25,7 +25,9 @@ BENCHMARKS: dict[str, list[str]] = {
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--out", type=Path, default=Path("out/bench"), help="directory for the outputs")
     parser.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS), help="run only these")
     args = parser.parse_args()
@@ -41,11 +43,15 @@ def main() -> int:
             continue
         print(f"== {name}: {' '.join(argv)}", flush=True)
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(script), *argv[1:]], capture_output=True, text=True, check=False)
+        proc = subprocess.run(
+            [sys.executable, str(script), *argv[1:]], capture_output=True, text=True, check=False
+        )
         text = proc.stdout + (f"\n[stderr]\n{proc.stderr}" if proc.returncode else "")
         (args.out / f"{name}.txt").write_text(text)
         print(proc.stdout, flush=True)
-        print(f"   ({time.perf_counter() - t0:.0f} s, exit {proc.returncode}) -> {args.out / (name + '.txt')}")
+        print(
+            f"   ({time.perf_counter() - t0:.0f} s, exit {proc.returncode}) -> {args.out / (name + '.txt')}"
+        )
         if proc.returncode:
             print(proc.stderr[-2000:], file=sys.stderr)
             failed.append(name)
