@@ -1,5 +1,32 @@
-# Parameters of the yieldpred nodes (ROS 2 parameter file). Every node reads its own section;
-# `/**` applies to the node under any namespace.
+# Parameters of the yieldpred nodes (ROS 2 parameter file). `/**` applies to every node under any
+# namespace; `/**/<node>` to one node under any namespace (so `yieldpred run --namespace /rsu1`
+# still picks these up). Ranges and descriptions: yieldpred_ros/ros/*_node.py (SPECS).
 /**:
   ros__parameters:
     frame_id: map
+
+/**/perception_input:
+  ros__parameters:
+    map_file: ""              # empty: take the map from the latched intersection_map topic
+    input_best_effort: false  # true for trackers publishing with qos_profile_sensor_data
+    stale_spat_s: 1.0         # SPaT older than this (data time) is unavailable [s]
+    max_objects: 500          # objects per frame beyond this are dropped and reported
+    heading_tolerance_deg: 60.0
+    lateral_margin_m: 1.0
+    max_leader_gap_m: 120.0
+    tti_cap_s: 15.0
+    tti_speed_floor_mps: 0.5
+    reset_backjump_s: 5.0     # a stamp this far back restarts the timeline (replay --loop) [s]
+
+/**/intention:
+  ros__parameters:
+    model_file: ""            # empty: config/models/intention.json
+
+/**/trajectory:
+  ros__parameters:
+    weights_file: ""          # empty: config/models/trajectory.json
+    map_file: ""
+    period_s: 0.5             # prediction cadence in data time [s]
+    horizon_s: 3.0
+    max_vehicles: 300
+    marker_line_width_m: 0.4

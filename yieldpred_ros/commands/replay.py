@@ -33,13 +33,18 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--rate must be >= 0 (0 = as fast as possible), got {args.rate}")
     import rclpy
     from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import try_shutdown
 
     from yieldpred_ros.ros.player import Player, PlayStats
     from yieldpred_ros.ros.runner import ros_args
 
     context = Context()
-    rclpy.init(args=ros_args(namespace=args.namespace), context=context)
+    rclpy.init(
+        args=ros_args(namespace=args.namespace),
+        context=context,
+        signal_handler_options=SignalHandlerOptions.ALL,
+    )
     node = rclpy.create_node("yieldpred_replay", context=context)
     player = None
     stats = PlayStats()

@@ -74,11 +74,17 @@ def spin_nodes(
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from rclpy.utilities import try_shutdown
 
     context = Context()
-    rclpy.init(args=list(args) if args is not None else sys.argv, context=context)
+    # a non-default context gets no signal handlers unless asked: SIGINT/SIGTERM shut it down
+    rclpy.init(
+        args=list(args) if args is not None else sys.argv,
+        context=context,
+        signal_handler_options=SignalHandlerOptions.ALL,
+    )
     nodes: list[Any] = []
     executor = None
     code = 0

@@ -1,0 +1,82 @@
+"""`yieldpred run`: the perception-input, intention and trajectory nodes in one process."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from pathlib import Path
+from typing import Any
+
+from yieldpred_ros.core.errors import ConfigError
+
+NODES = ("perception", "intention", "trajectory")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--params", type=Path, default=None, help="ROS 2 parameter file (default config/yieldpred.yaml)"
+    )
+    parser.add_argument("--namespace", default="", help="namespace of all nodes and topics, e.g. /rsu1")
+    parser.add_argument(
+        "--models", type=Path, default=None, help="directory with intention.json and trajectory.json"
+    )
+    parser.add_argument(
+        "--map", type=Path, default=None, help="map YAML (default: the latched intersection_map topic)"
+    )
+    parser.add_argument(
+        "--record", type=Path, default=None, help="also record the prediction outputs into this bag"
+    )
+    parser.add_argument("--nodes", nargs="+", choices=NODES, default=list(NODES), help="which nodes to start")
+    parser.add_argument(
+        "--use-sim-time", action="store_true", help="follow /clock (from 'yieldpred replay --clock')"
+    )
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+
+
+def _param(name: str, value: object) -> Any:
+    from rclpy.parameter import Parameter
+
+    return Parameter(name, value=value)  # type: ignore[no-untyped-call]
+
+
+def run(args: argparse.Namespace) -> int:
+    from yieldpred_ros.ros import topics
+    from yieldpred_ros.ros.runner import default_params_file, ros_args, spin_nodes
+
+    params = args.params or default_params_file()
+    if not Path(params).is_file():
+        raise ConfigError(f"parameter file {params} does not exist (--params)")
+    common: list[Any] = []
+    if args.use_sim_time:
+        common.append(_param("use_sim_time", True))
+    map_over = [_param("map_file", str(args.map))] if args.map else []
+    factories: list[Any] = []
+    if "perception" in args.nodes:
+        from yieldpred_ros.ros.perception_node import PerceptionInputNode
+
+        factories.append(functools.partial(PerceptionInputNode, parameter_overrides=common + map_over))
+    if "intention" in args.nodes:
+        from yieldpred_ros.ros.intention_node import IntentionNode
+
+        over = [_param("model_file", str(args.models / "intention.json"))] if args.models else []
+        factories.append(functools.partial(IntentionNode, parameter_overrides=common + over))
+    if "trajectory" in args.nodes:
+        from yieldpred_ros.ros.trajectory_node import TrajectoryNode
+
+        over = [_param("weights_file", str(args.models / "trajectory.json"))] if args.models else []
+        factories.append(functools.partial(TrajectoryNode, parameter_overrides=common + over + map_over))
+    if args.record:
+        from yieldpred_ros.ros.recorder import Recorder
+
+        factories.append(
+            functools.partial(Recorder, args.record, [*topics.OUTPUT_TOPICS, topics.DIAGNOSTICS])
+        )
+
+    def started(nodes: list[Any]) -> None:
+        names = ", ".join(n.get_fully_qualified_name() for n in nodes)
+        print(f"yieldpred run: started {names} (params {params}); Ctrl-C to stop", file=sys.stderr)
+
+    return spin_nodes(
+        factories, ros_args(params, args.namespace), on_started=started, duration_s=args.duration
+    )
