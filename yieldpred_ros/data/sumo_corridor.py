@@ -32,7 +32,7 @@ Drivers (every vehicle has its own vType, parameters uniform within each range)
     ========== ===== ============ ============ ========= ========= =========== ================
     cautious   30 %  N(0.95,0.07) 3.4-4.6      1.3-1.9   0.3-0.5   0           none
     normal     50 %  N(1.02,0.08) 2.7-3.9      1.0-1.4   0.4-0.6   0-1.2 s     none
-    aggressive 20 %  N(1.10,0.08) 2.5-3.3      0.7-1.1   0.5-0.7   0.8-2.2 s   35 %, 0.2-1.0 s
+    aggressive 20 %  N(1.10,0.08) 2.5-3.3      0.7-1.1   0.5-0.7   0.8-2.2 s   50 %, 0.2-1.0 s
     ========== ===== ============ ============ ========= ========= =========== ================
     Acceleration is the vehicle class's (cars 2.2-3.0 m/s^2) scaled by 0.75-0.95 / 0.9-1.1 /
     1.05-1.3. SUMO decides at yellow: stop if the line can be reached braking at ``decel``
@@ -358,6 +358,9 @@ def simulate_corridor(
     begin_s = cfg.warmup_s
     end_s = cfg.warmup_s + 60.0 * minutes
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; the output is meant to be shared
     work = Path(tempfile.mkdtemp(prefix="yieldpred-sumo-"))
     try:
         network = build_network(cfg.layout, work)

@@ -114,7 +114,7 @@ def _default_drivers() -> tuple[DriverClass, ...]:
             tau_s=(0.7, 1.1),
             sigma=(0.5, 0.7),
             drive_after_yellow_s=(0.8, 2.2),
-            red_runner_share=0.35,
+            red_runner_share=0.5,
             drive_after_red_s=(0.2, 1.0),
         ),
     )
