@@ -226,6 +226,8 @@ def map_to_msg(imap: IntersectionMap, types: MessageTypes, stamp_s: float = 0.0)
             stop_bar_end=_point(types, *a.stop_bar[1]),
             speed_limit=float(a.speed_limit_mps),
             upstream_length=float(a.upstream_length_m),
+            downstream_length=float(a.downstream_length_m),
+            travel_heading=math.nan if a.travel_heading_rad is None else float(a.travel_heading_rad),
             lane_count=_u8(a.lane_count),
             lane_width=float(a.lane_width_m),
         )
@@ -249,8 +251,10 @@ def map_from_msg(msg: Any) -> IntersectionMap:
                 ),
                 speed_limit_mps=float(a.speed_limit),
                 upstream_length_m=float(a.upstream_length),
+                downstream_length_m=float(a.downstream_length),
+                travel_heading_rad=float(a.travel_heading) if math.isfinite(a.travel_heading) else None,
                 lane_count=int(a.lane_count),
-                lane_width_m=float(a.lane_width),
+                lane_width_m=round(float(a.lane_width), 4),  # float32 on the wire
             )
             for a in msg.approaches
         ),

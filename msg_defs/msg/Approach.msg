@@ -16,5 +16,7 @@ geometry_msgs/Point stop_bar_start  # left end of the stop bar seen in the direc
 geometry_msgs/Point stop_bar_end    # right end [m]
 float64 speed_limit               # [m/s]
 float64 upstream_length           # how far upstream of the stop bar vehicles belong to this approach [m]
+float64 downstream_length         # how far past the stop bar they still do [m]
+float64 travel_heading            # direction of travel, map frame [rad]; NaN = the stop bar's normal
 uint8 lane_count
 float32 lane_width                # [m]

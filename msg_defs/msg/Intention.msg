@@ -13,7 +13,7 @@ uint8 most_likely        # UNKNOWN, PASS or STOP
 float64 p_pass           # P(pass | evidence); p_pass + p_stop = 1 unless SOURCE_NONE (both NaN)
 float64 p_stop
 uint8 source             # SOURCE_*
-string reason            # empty when all went well
+string reason            # which rule answered ("green", "red", "past stop bar"), or why there is no prediction; empty for SOURCE_LEARNED
 # evidence the posterior used (SI units, as observed before discretisation)
 float64 yellow_elapsed        # [s]
 float64 time_to_intersection  # [s]

@@ -49,7 +49,12 @@ def _spat() -> SpatSnapshot:
 
 
 def _map() -> IntersectionMap:
-    return IntersectionMap((Approach(3, 2, 1, ((-5.4, 0.0), (5.4, 0.0)), 15.6, lane_count=3),))
+    return IntersectionMap(
+        (
+            Approach(3, 2, 1, ((-5.4, 0.0), (5.4, 0.0)), 15.6, lane_count=3, downstream_length_m=22.0),
+            Approach(3, 4, 1, ((5.4, 30.0), (-5.4, 30.0)), 15.6, travel_heading_rad=-1.5),
+        )
+    )
 
 
 def _state(leader: int) -> ApproachState:
@@ -144,6 +149,9 @@ def test_map_roundtrip(roundtrip) -> None:  # type: ignore[no-untyped-def]
     back = conv.map_from_msg(through(conv.map_to_msg(_map(), types)))
     assert back.approaches[0].stop_bar == _map().approaches[0].stop_bar
     assert back.approaches[0].heading_rad == pytest.approx(math.pi / 2)
+    assert back.approaches[0].downstream_length_m == 22.0
+    assert back.approaches[0].travel_heading_rad is None
+    assert back.approaches[1].travel_heading_rad == pytest.approx(-1.5)
 
 
 @pytest.mark.parametrize("leader", [5, -1])
