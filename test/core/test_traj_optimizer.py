@@ -1,0 +1,125 @@
+"""Real CasADi solves of problem (2): fast path vs IPOPT, drivability, bad inputs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from yieldpred_ros.core.trajectory.optimizer import (
+    OptimizerConfig,
+    ProblemInput,
+    SolverSettings,
+    TrajectoryOptimizer,
+    feasible_initial_accel,
+)
+
+W_PASS = np.array([0.05, 1.0, 1.0, 1000.0, 1e4, 0.0])
+W_STOP = np.array([0.0, 1.0, 1.0, 1000.0, 1e4, 0.01])
+
+
+@pytest.fixture(scope="module")
+def fast() -> TrajectoryOptimizer:
+    return TrajectoryOptimizer()
+
+
+@pytest.fixture(scope="module")
+def ipopt() -> TrajectoryOptimizer:
+    return TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="ipopt")))
+
+
+def _random_case(rng: np.random.Generator, k: int) -> ProblemInput:
+    lead = None
+    if k % 2:
+        lead = rng.uniform(5, 30) - 10 + np.arange(1, 31) * 0.1 * rng.uniform(0, 15)
+    stop = k % 3 == 0
+    return ProblemInput(
+        x0=-rng.uniform(5, 80), y0=rng.uniform(-1, 1), v0=rng.uniform(0, 16), a0=rng.uniform(-3, 2),
+        psi0=rng.uniform(-0.05, 0.05), v_lim=15.6, weights=W_STOP if stop else W_PASS,
+        lead_rear=lead, x_queue=-2.0, i_launch=30 if stop else 0, cap=stop,
+    )
+
+
+def _assert_drivable(sol, cfg: OptimizerConfig) -> None:
+    assert np.all(sol.v >= -1e-6)
+    assert np.all(sol.a >= cfg.a_min_mps2 - 1e-6) and np.all(sol.a <= cfg.a_max_mps2 + 1e-6)
+    assert np.all(np.abs(sol.psi) <= cfg.psi_max_rad + 1e-6)
+    assert np.all(np.abs(np.diff(sol.a)) <= cfg.jerk_max_mps3 * cfg.dt_s + 1e-6)
+
+
+def test_traj_fast_path_matches_ipopt(fast: TrajectoryOptimizer, ipopt: TrajectoryOptimizer) -> None:
+    rng = np.random.default_rng(7)
+    for k in range(12):
+        inp = _random_case(rng, k)
+        a, b = fast.solve(inp), ipopt.solve(inp)
+        assert a.success and b.success, (k, a.status, b.status)
+        gap = abs(a.objective - b.objective)
+        assert gap <= 1e-4 * max(abs(b.objective), 1e-6), (k, a.objective, b.objective)
+        _assert_drivable(a, fast.config)
+
+
+def test_traj_warm_start_reaches_same_optimum(fast: TrajectoryOptimizer) -> None:
+    rng = np.random.default_rng(3)
+    inp = _random_case(rng, 1)
+    cold = fast.solve(inp)
+    inp2 = dataclasses.replace(inp, x0=inp.x0 + 0.05)
+    warm = fast.solve(inp2, cold.warm)
+    ref = fast.solve(inp2)
+    assert warm.success
+    assert abs(warm.objective - ref.objective) <= 1e-6 * max(abs(ref.objective), 1.0)
+
+
+def test_traj_stop_mode_respects_queue(fast: TrajectoryOptimizer) -> None:
+    inp = ProblemInput(x0=-20.0, y0=0.0, v0=10.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
+                       x_queue=-2.0, i_launch=30, cap=True)
+    sol = fast.solve(inp)
+    assert sol.success
+    assert sol.x.max() <= -2.0 + 1e-3
+    assert sol.v[-1] < 0.5 * 10.0
+
+
+def test_traj_stop_infeasible_overshoots_minimally(fast: TrajectoryOptimizer) -> None:
+    # 15 m/s, 5 m before the queue: cannot stop (needs > 16 m at -7 m/s^2) -> soft cap, drivable
+    inp = ProblemInput(x0=-7.0, y0=0.0, v0=15.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
+                       x_queue=-2.0, i_launch=30, cap=True)
+    sol = fast.solve(inp)
+    assert sol.success
+    _assert_drivable(sol, fast.config)
+    assert sol.a.min() < -5.0  # brakes hard
+    assert sol.x.max() > -2.0  # and overshoots (the cap is soft)
+
+
+def test_traj_noisy_deceleration_at_standstill_is_projected(fast: TrajectoryOptimizer) -> None:
+    cfg = fast.config
+    assert feasible_initial_accel(0.2, -5.0, cfg) > -5.0
+    inp = ProblemInput(x0=-3.0, y0=0.0, v0=0.2, a0=-5.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
+                       x_queue=-2.0, i_launch=30, cap=True)
+    sol = fast.solve(inp)
+    assert sol.success
+    _assert_drivable(sol, cfg)
+
+
+def test_traj_overlapping_leader_is_finite_and_brakes(fast: TrajectoryOptimizer) -> None:
+    base = ProblemInput(x0=-30.0, y0=0.0, v0=10.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_PASS)
+    free = fast.solve(base)
+    lead = np.full(30, -31.0)  # leader's rear 1 m behind our front bumper: overlap
+    sol = fast.solve(dataclasses.replace(base, lead_rear=lead))
+    # the bounded f3 keeps the cost finite; Gauss-Newton may stop at max_iter here (the predictor
+    # then publishes a flagged fallback), but every SQP iterate is drivable
+    assert np.isfinite(sol.objective)
+    _assert_drivable(sol, fast.config)
+    assert sol.x[-1] < free.x[-1]
+
+
+def test_traj_nan_input_fails_without_exception(fast: TrajectoryOptimizer) -> None:
+    inp = ProblemInput(x0=float("nan"), y0=0.0, v0=10.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_PASS)
+    sol = fast.solve(inp)
+    assert not sol.success
+
+
+def test_traj_bad_solver_name_raises() -> None:
+    from yieldpred_ros.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"SolverSettings\.method"):
+        TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="snopt")))

@@ -1,0 +1,1 @@
+"""Trajectory stage: max-entropy IRL over a CasADi trajectory optimiser (paper section IV)."""

@@ -1,0 +1,493 @@
+"""The paper's trajectory optimisation problem (2), built once in CasADi and solved many times.
+
+States ``(x, y, v, a, psi)`` in the approach's road frame: ``x`` the front bumper's ``s``
+(0 at the stop bar, increasing with travel), ``y`` the lateral offset, ``psi`` the heading
+relative to the road. Controls are jerk ``j`` and heading rate ``omega`` so that every bound
+is drivable. Dynamics (forward Euler, ``tau = 0.1 s``)::
+
+    x+ = x + v tau cos(psi)   y+ = y + v tau sin(psi)   v+ = v + a tau
+    a+ = a + j tau            psi+ = psi + omega tau
+
+Cost: ``w^T f + r_j mean(j^2) + r_w mean(omega^2) + penalty(slack)`` with the six features
+of ``features.py`` (``w`` = theta / normaliser, mode mask and lambda applied). The tiny
+control regularisers make the Hessian regular where the paper's cost leaves the last controls
+free. Stop mode caps ``x_i <= x_queue`` before launch through a slack with a heavy penalty
+(soft: a vehicle that cannot stop in time still gets a drivable, minimally overshooting path).
+
+Split (why): the lateral states only reach the longitudinal cost through ``cos psi`` in the
+``x`` update and ``sin psi`` in f5, and ``|psi|`` is a few hundredths of a radian. Solving
+one 5-state problem is ~3x the variables of the longitudinal one and misses the 1 ms budget,
+so each solve is two small multiple-shooting NLPs, one block-coordinate pass:
+
+1. lateral ``(psi; omega)``: ``w4 f4 + w5 f5 + r_w mean(omega^2)`` with ``a`` fixed to the
+   warm start's accelerations (or the observed one, released to 0 at the jerk bound);
+2. longitudinal ``(x, v, a; j, slack)``: ``w1 f1 + w2 f2 + w3 f3 + w5 f5 + w6 f6 + ...``
+   with ``psi`` fixed to step 1's result, so its dynamics are exact and linear.
+
+``y`` then follows from the dynamics. The reported objective is the full cost of the final
+trajectory (not of the sub-problems). ``tools/bench_trajectory.py`` and the tests compare it
+with IPOPT on the coupled 5-state problem.
+
+Every cost term is a sum of squares, so the fast path is ``sqpmethod`` with a Gauss-Newton
+Hessian (PSD by construction, block diagonal in multiple shooting) and ``qrqp``; IPOPT with
+the exact Hessian solves the very same NLPs as the reference. All solver settings live in
+``SolverSettings`` and become solver options in one place, ``SolverSettings.to_options``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from yieldpred_ros.core.errors import ConfigError
+from yieldpred_ros.core.trajectory.features import (
+    NO_LEADER_REAR_M,
+    FeatureConfig,
+    build_feature_function,
+    feature_residuals,
+)
+from yieldpred_ros.core.types import FloatArray
+
+#: Cap used where the stop-position constraint is inactive [m].
+NO_CAP_M = 1.0e4
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Solver choice and its settings; ``to_options`` is the only place that makes options."""
+
+    method: str = "sqpmethod"
+    """``sqpmethod`` (fast path, with ``qpsol``) or ``ipopt`` (reference)."""
+    qpsol: str = "qrqp"
+    """QP solver inside sqpmethod."""
+    max_iter: int = 40
+    """Iteration limit; reaching it is reported as a failure (-> fallback)."""
+    tol: float = 1e-8
+    """Primal and dual stopping tolerance."""
+    max_cpu_time_s: float = 0.05
+    """IPOPT wall-time limit per solve [s] (sqpmethod is bounded by max_iter)."""
+    gauss_newton: bool = True
+    """sqpmethod: Gauss-Newton Hessian (PSD by construction) instead of the exact one."""
+    max_iter_ls: int = 3
+    """sqpmethod line-search iterations."""
+
+    def to_options(self) -> dict[str, Any]:
+        if self.method == "sqpmethod":
+            return {
+                "qpsol": self.qpsol,
+                "qpsol_options": {
+                    "print_iter": False,
+                    "print_header": False,
+                    "print_info": False,
+                    "error_on_fail": False,
+                },
+                "max_iter": self.max_iter,
+                "max_iter_ls": self.max_iter_ls,
+                "tol_pr": self.tol,
+                "tol_du": self.tol,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+                "print_time": False,
+                "error_on_fail": False,
+                "calc_lam_p": False,
+            }
+        if self.method == "ipopt":
+            return {
+                "ipopt": {
+                    "print_level": 0,
+                    "max_iter": self.max_iter * 25,
+                    "tol": self.tol,
+                    "acceptable_tol": self.tol,
+                    "max_cpu_time": self.max_cpu_time_s * 20,
+                    "sb": "yes",
+                },
+                "print_time": False,
+                "error_on_fail": False,
+                "calc_lam_p": False,
+            }
+        raise ConfigError(f"SolverSettings.method: {self.method!r} is not 'sqpmethod' or 'ipopt'")
+
+
+@dataclass(frozen=True)
+class OptimizerConfig:
+    """Problem size, physical bounds and regularisation of problem (2)."""
+
+    horizon_steps: int = 30
+    """N, number of predicted points."""
+    dt_s: float = 0.1
+    """tau, time step [s]."""
+    a_min_mps2: float = -7.0
+    """Hardest braking [m/s^2]."""
+    a_max_mps2: float = 3.5
+    """Strongest acceleration [m/s^2]."""
+    jerk_max_mps3: float = 10.0
+    """|j| bound [m/s^3]."""
+    psi_max_rad: float = 0.35
+    """|heading relative to road| bound [rad]."""
+    omega_max_radps: float = 0.5
+    """|heading rate| bound [rad/s]."""
+    jerk_regulariser: float = 1e-3
+    """Weight of mean(j^2) [per (m/s^3)^2]; numerical only, small against the features."""
+    omega_regulariser: float = 1e-3
+    """Weight of mean(omega^2) [per (rad/s)^2]; numerical only."""
+    cap_penalty: float = 1e3
+    """Weight of mean(slack^2) + mean(slack) of the stop cap x <= x_queue [per m^2]."""
+    features: FeatureConfig = field(default_factory=FeatureConfig)
+    """Constants of the feature definitions."""
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    """Solver choice and settings."""
+
+    def __post_init__(self) -> None:
+        if self.horizon_steps < 2:
+            raise ConfigError(f"OptimizerConfig.horizon_steps: {self.horizon_steps} < 2")
+        if not self.dt_s > 0.0:
+            raise ConfigError(f"OptimizerConfig.dt_s: {self.dt_s} must be > 0")
+        if not self.a_min_mps2 < 0.0 < self.a_max_mps2:
+            raise ConfigError("OptimizerConfig: need a_min_mps2 < 0 < a_max_mps2")
+
+
+@dataclass(frozen=True)
+class ProblemInput:
+    """Initial state (road frame, front bumper) and environment ``u`` of one solve."""
+
+    x0: float
+    y0: float
+    v0: float
+    a0: float
+    psi0: float
+    v_lim: float
+    weights: FloatArray
+    """Effective weights of the six features (theta / normaliser, mode mask, lambda applied)."""
+    lead_rear: FloatArray | None = None
+    """Leader's rear s at points 1..N, None without a leader."""
+    x_queue: float = 0.0
+    """Stop target (end of queue) [m]; used by f6 and the cap."""
+    i_launch: int = 0
+    """Points 1..i_launch are before launch: f6 and the cap x <= x_queue apply there."""
+    cap: bool = False
+    """Whether to cap x <= x_queue before launch (stop mode)."""
+
+
+def _shift_stages(vec: FloatArray, n: int, steps: int) -> FloatArray:
+    """Drop the first ``steps`` of ``n`` equal stage blocks and repeat the last one."""
+    out = vec.reshape(n, -1).copy()
+    k = min(max(steps, 0), n - 1)
+    if k:
+        out[: n - k] = out[k:]
+        out[n - k :] = out[n - 1]
+    return out.reshape(-1)
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """Primal and dual values of both sub-problems, for the next solve of the same vehicle."""
+
+    lon: tuple[FloatArray, FloatArray, FloatArray]
+    """Longitudinal (x, lam_g, lam_x), stage-interleaved."""
+    lat: tuple[FloatArray, FloatArray, FloatArray]
+    """Lateral (x, lam_g, lam_x), stage-interleaved."""
+
+    def shifted(self, steps: int, n: int) -> WarmStart:
+        """Shift by ``steps`` points (time moved on), repeating the last stage."""
+        if steps <= 0:
+            return self
+        return WarmStart(
+            tuple(_shift_stages(v, n, steps) for v in self.lon),  # type: ignore[arg-type]
+            tuple(_shift_stages(v, n, steps) for v in self.lat),  # type: ignore[arg-type]
+        )
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Optimal (or failed) trajectory at points 1..N."""
+
+    x: FloatArray
+    y: FloatArray
+    v: FloatArray
+    a: FloatArray
+    psi: FloatArray
+    features: FloatArray
+    objective: float
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    warm: WarmStart
+
+
+def feasible_initial_accel(v0: float, a0: float, cfg: OptimizerConfig) -> float:
+    """Project the observed acceleration onto the set from which ``v >= 0`` stays possible.
+
+    With ``v+ = v + a tau`` and the jerk bound ``J``, braking at ``-A`` can be released no
+    faster than ``J tau`` per step, so the speed still drops by ``tau (A^2/(2 J tau) + A/2)``
+    before ``a`` reaches 0: ``A <= J (-tau/2 + sqrt(tau^2/4 + 2 v0 / J))``. A noisy measured
+    deceleration at a near standstill would otherwise make the problem infeasible.
+    """
+    a = min(max(a0, cfg.a_min_mps2), cfg.a_max_mps2)
+    jm, tau = cfg.jerk_max_mps3, cfg.dt_s
+    a_floor = -0.95 * jm * (-tau / 2.0 + math.sqrt(tau * tau / 4.0 + 2.0 * max(v0, 0.0) / jm))
+    return max(a, a_floor)
+
+
+def _released_accel(a0: float, n: int, cfg: OptimizerConfig) -> FloatArray:
+    """Accelerations at points 1..N when ``a0`` is released to 0 at the jerk bound."""
+    step = cfg.jerk_max_mps3 * cfg.dt_s
+    k = np.arange(1, n + 1, dtype=np.float64)
+    out: FloatArray = math.copysign(1.0, a0) * np.maximum(abs(a0) - step * k, 0.0)
+    return out
+
+
+class _Nlp:
+    """One NLP built once: solver, bounds, and the stage width for warm-start shifting."""
+
+    def __init__(
+        self,
+        name: str,
+        w: ca.SX,
+        p: ca.SX,
+        residual: ca.SX,
+        linear_cost: ca.SX,
+        g: ca.SX,
+        settings: SolverSettings,
+    ) -> None:
+        nlp = {"x": w, "p": p, "f": ca.sumsqr(residual) + linear_cost, "g": g}
+        opts = settings.to_options()
+        if settings.method == "sqpmethod" and settings.gauss_newton:
+            lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+            jr = ca.jacobian(residual, w)
+            hess = 2.0 * lam_f * ca.mtimes(jr.T, jr)
+            opts["hess_lag"] = ca.Function(
+                name + "_gn_hess", [w, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["hess"]
+            )
+        self.solver = ca.nlpsol(name + "_" + settings.method, settings.method, nlp, opts)
+        self.nx = int(w.shape[0])
+        self.ng = int(g.shape[0])
+
+    def __call__(
+        self,
+        x0: FloatArray,
+        p: FloatArray,
+        lbx: FloatArray,
+        ubx: FloatArray,
+        lbg: FloatArray,
+        ubg: FloatArray,
+        warm: tuple[FloatArray, FloatArray, FloatArray] | None,
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray], bool, str, int]:
+        if warm is not None and warm[0].shape == (self.nx,):
+            x0, lam_g0, lam_x0 = warm
+        else:
+            lam_g0, lam_x0 = np.zeros(self.ng), np.zeros(self.nx)
+        res = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_g0=lam_g0, lam_x0=lam_x0)
+        st = self.solver.stats()
+        out = tuple(np.asarray(res[k], dtype=np.float64).reshape(-1) for k in ("x", "lam_g", "lam_x"))
+        return (
+            (out[0], out[1], out[2]),
+            bool(st.get("success", False)),
+            str(st.get("return_status", "unknown")),
+            int(st.get("iter_count", -1)),
+        )
+
+
+class TrajectoryOptimizer:
+    """Problem (2), split in a lateral and a longitudinal NLP built once; see module docstring."""
+
+    LON_W = 5  # stage: j_k, x_k+1, v_k+1, a_k+1, slack_k+1
+    LON_G = 4
+    LAT_W = 2  # stage: omega_k, psi_k+1
+    LAT_G = 1
+
+    def __init__(self, config: OptimizerConfig | None = None) -> None:
+        self.config = cfg = config or OptimizerConfig()
+        n, tau = cfg.horizon_steps, cfg.dt_s
+        self.n = n
+        self._features = build_feature_function(n, cfg.features)
+
+        # --- longitudinal -------------------------------------------------------------
+        W = ca.SX.sym("w_lon", self.LON_W * n)
+        st = ca.reshape(W, self.LON_W, n)  # column k = stage k
+        jerk, X, V, A, S = (st[r, :].T for r in range(self.LON_W))
+        self._np_lon = 12 + 5 * n
+        P = ca.SX.sym("p_lon", self._np_lon)
+        x0, v0, a0, v_lim = P[0], P[1], P[2], P[3]
+        sw = P[4:10]  # square roots of the effective weights (keeps d/dp finite at 0)
+        x_queue, has_leader = P[10], P[11]
+        lead, mask, cap, cos_psi, psi = (P[12 + k * n : 12 + (k + 1) * n] for k in range(5))
+        Xp = ca.vertcat(x0, X[:-1])
+        Vp = ca.vertcat(v0, V[:-1])
+        Ap = ca.vertcat(a0, A[:-1])
+        dyn = ca.horzcat(
+            X - Xp - tau * Vp * cos_psi,
+            V - Vp - tau * Ap,
+            A - Ap - tau * jerk,
+            X - S - cap,
+        ).T
+        res = feature_residuals(X, V, A, psi, lead, has_leader, v_lim, x_queue, mask, cfg.features)
+        R = ca.vertcat(
+            *[sw[k] * res[k] for k in (0, 1, 2, 4, 5)],
+            math.sqrt(cfg.jerk_regulariser / n) * jerk,
+            math.sqrt(cfg.cap_penalty / n) * S,
+        )
+        self._lon = _Nlp("lon", W, P, R, cfg.cap_penalty * ca.sum1(S) / n, ca.vec(dyn), cfg.solver)
+        inf = np.inf
+        lo = [-cfg.jerk_max_mps3, -inf, 0.0, cfg.a_min_mps2, 0.0]
+        hi = [cfg.jerk_max_mps3, inf, inf, cfg.a_max_mps2, inf]
+        self._lbx_lon, self._ubx_lon = np.tile(lo, n), np.tile(hi, n)
+        self._lbg_lon = np.tile([0.0, 0.0, 0.0, -inf], n)
+        self._ubg_lon = np.tile([0.0, 0.0, 0.0, 0.0], n)
+
+        # --- lateral --------------------------------------------------------------------
+        Wl = ca.SX.sym("w_lat", self.LAT_W * n)
+        stl = ca.reshape(Wl, self.LAT_W, n)
+        omega, PSI = stl[0, :].T, stl[1, :].T
+        self._np_lat = 3 + n
+        Pl = ca.SX.sym("p_lat", self._np_lat)
+        psi0, sw4, sw5, a_fix = Pl[0], Pl[1], Pl[2], Pl[3 : 3 + n]
+        inv_n = 1.0 / math.sqrt(n)
+        Rl = ca.vertcat(
+            sw4 * PSI * inv_n,
+            sw5 * a_fix * ca.sin(PSI) * inv_n,
+            math.sqrt(cfg.omega_regulariser / n) * omega,
+        )
+        gl = PSI - ca.vertcat(psi0, PSI[:-1]) - tau * omega
+        self._lat = _Nlp("lat", Wl, Pl, Rl, ca.SX(0), gl, cfg.solver)
+        self._lbx_lat = np.tile([-cfg.omega_max_radps, -cfg.psi_max_rad], n)
+        self._ubx_lat = np.tile([cfg.omega_max_radps, cfg.psi_max_rad], n)
+        self._lbg_lat = np.zeros(n)
+        self._ubg_lat = np.zeros(n)
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _initial(self, inp: ProblemInput) -> tuple[float, float, float]:
+        cfg = self.config
+        v0 = max(inp.v0, 0.0)
+        return (
+            v0,
+            feasible_initial_accel(v0, inp.a0, cfg),
+            min(max(inp.psi0, -cfg.psi_max_rad), cfg.psi_max_rad),
+        )
+
+    def _mask_cap(self, inp: ProblemInput) -> tuple[FloatArray, FloatArray]:
+        n = self.n
+        k = max(0, min(n, int(inp.i_launch)))
+        mask = np.zeros(n)
+        mask[:k] = 1.0
+        cap = np.full(n, NO_CAP_M)
+        if inp.cap:
+            cap[:k] = inp.x_queue
+        return mask, cap
+
+    def _lead(self, inp: ProblemInput) -> tuple[float, FloatArray]:
+        if inp.lead_rear is None:
+            return 0.0, np.full(self.n, NO_LEADER_REAR_M)
+        return 1.0, np.asarray(inp.lead_rear, dtype=np.float64)
+
+    def full_cost(self, traj: dict[str, FloatArray], inp: ProblemInput) -> tuple[float, FloatArray]:
+        """Objective of problem (2) and the six features of a trajectory at points 1..N.
+
+        ``traj`` has ``x, v, a, psi`` and the controls ``jerk, omega, slack`` (missing controls
+        count as 0).
+        """
+        n, cfg = self.n, self.config
+        has, lead = self._lead(inp)
+        mask, _ = self._mask_cap(inp)
+        f = np.asarray(
+            self._features(
+                traj["x"], traj["v"], traj["a"], traj["psi"], lead, has, inp.v_lim, inp.x_queue, mask
+            ),
+            dtype=np.float64,
+        ).reshape(-1)
+        zero = np.zeros(n)
+        slack = traj.get("slack", zero)
+        reg = (
+            cfg.jerk_regulariser * float(np.sum(traj.get("jerk", zero) ** 2))
+            + cfg.omega_regulariser * float(np.sum(traj.get("omega", zero) ** 2))
+            + cfg.cap_penalty * float(np.sum(slack**2) + np.sum(slack))
+        ) / n
+        return float(np.dot(np.maximum(inp.weights, 0.0), f)) + reg, f
+
+    # -- solve -----------------------------------------------------------------------------
+    def solve(self, inp: ProblemInput, warm: WarmStart | None = None) -> Solution:
+        """Solve one instance; never raises for numerical trouble (``success`` says it)."""
+        cfg, n, tau = self.config, self.n, self.config.dt_s
+        t0 = time.perf_counter()
+        v0, a0, psi0 = self._initial(inp)
+        wts = np.sqrt(np.maximum(np.asarray(inp.weights, dtype=np.float64), 0.0))
+        # 1. lateral, with the accelerations of the warm start (or a0 released)
+        if warm is not None and warm.lon[0].shape == (self.LON_W * n,):
+            a_guess = warm.lon[0].reshape(n, self.LON_W)[:, 3]
+        else:
+            a_guess = _released_accel(a0, n, cfg)
+        p_lat = np.concatenate([[psi0, wts[3], wts[4]], a_guess])
+        psi_guess = psi0 * np.maximum(
+            1.0 - np.arange(1, n + 1) * tau * cfg.omega_max_radps / max(abs(psi0), 1e-9), 0.0
+        )
+        x0_lat = np.column_stack([np.zeros(n), psi_guess]).reshape(-1)
+        lat, ok_lat, st_lat, it_lat = self._lat(
+            x0_lat,
+            p_lat,
+            self._lbx_lat,
+            self._ubx_lat,
+            self._lbg_lat,
+            self._ubg_lat,
+            None if warm is None else warm.lat,
+        )
+        stl = lat[0].reshape(n, self.LAT_W)
+        omega, psi = stl[:, 0], stl[:, 1]
+        # 2. longitudinal, with psi fixed
+        psi_prev = np.concatenate([[psi0], psi[:-1]])
+        has, lead = self._lead(inp)
+        mask, cap = self._mask_cap(inp)
+        p_lon = np.concatenate(
+            [[inp.x0, v0, a0, inp.v_lim], wts, [inp.x_queue, has], lead, mask, cap, np.cos(psi_prev), psi]
+        )
+        x0_lon = self._cold_lon(inp.x0, v0, a0, psi_prev)
+        lon, ok_lon, st_lon, it_lon = self._lon(
+            x0_lon,
+            p_lon,
+            self._lbx_lon,
+            self._ubx_lon,
+            self._lbg_lon,
+            self._ubg_lon,
+            None if warm is None else warm.lon,
+        )
+        st = lon[0].reshape(n, self.LON_W)
+        jerk, x, v, a, slack = (st[:, k] for k in range(self.LON_W))
+        v_prev = np.concatenate([[v0], v[:-1]])
+        y = inp.y0 + np.cumsum(tau * v_prev * np.sin(psi_prev))
+        dt = time.perf_counter() - t0
+        traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
+        obj, f = self.full_cost(traj, inp)
+        success = ok_lat and ok_lon
+        status = "ok" if success else (st_lon if not ok_lon else "lateral: " + st_lat)
+        if not (np.all(np.isfinite(lon[0])) and np.all(np.isfinite(lat[0])) and math.isfinite(obj)):
+            success, status = False, "non-finite solution"
+        return Solution(
+            x=x,
+            y=y,
+            v=v,
+            a=a,
+            psi=psi,
+            features=f,
+            objective=obj,
+            success=success,
+            status=status,
+            iterations=it_lat + it_lon,
+            solve_time_s=dt,
+            warm=WarmStart(lon, lat),
+        )
+
+    def _cold_lon(self, x0: float, v0: float, a0: float, psi_prev: FloatArray) -> FloatArray:
+        """Cold start: ``a0`` released to 0 at the jerk bound, speed floored at 0."""
+        n, cfg, tau = self.n, self.config, self.config.dt_s
+        a = _released_accel(a0, n, cfg)
+        a_prev = np.concatenate([[a0], a[:-1]])
+        v = np.maximum(v0 + np.cumsum(tau * a_prev), 0.0)
+        v_prev = np.concatenate([[v0], v[:-1]])
+        x = x0 + np.cumsum(tau * v_prev * np.cos(psi_prev))
+        jerk = (a - a_prev) / tau
+        return np.column_stack([jerk, x, v, a, np.zeros(n)]).reshape(-1)
