@@ -152,3 +152,24 @@ def test_open_replay_not_a_bag(tmp_path: Path) -> None:
     (tmp_path / "junk").mkdir()
     with pytest.raises(InputDataError, match=r"junk: cannot open the bag"):
         open_replay(tmp_path / "junk")
+
+
+def test_bag_is_zstd_chunked_mcap_that_the_mcap_library_decodes(tmp_path: Path, inputs) -> None:  # type: ignore[no-untyped-def]
+    """The reference MCAP reader (what Foxglove and ros2 bag's mcap plugin build on) opens it."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    imap, timeline, frames = inputs
+    bag = tmp_path / "bag"
+    write_replay(bag, imap, frames, timeline, progress=False)
+    with (bag / "bag.mcap").open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None
+        assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
+        decoded = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/tracked_objects"])]
+    assert len(decoded) == len(frames)
+    first = next(f for f in frames if f.objects)
+    msg = next(m for m in decoded if m.objects)
+    assert msg.objects[0].id == first.objects[0].object_id
+    assert msg.objects[0].position.x == pytest.approx(first.objects[0].x_m)

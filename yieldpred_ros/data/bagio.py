@@ -135,13 +135,16 @@ def write_replay(
     *,
     overwrite: bool = False,
     total_frames: int | None = None,
+    compress: bool = True,
 ) -> ReplaySummary:
     """Write a replay bag atomically: into ``OUT.partial/``, renamed to ``OUT`` when complete.
 
     On any error (or Ctrl-C) the partial directory is removed, so a directory named ``OUT``
-    is always a complete bag. An existing ``OUT`` is refused unless ``overwrite``.
+    is always a complete bag. An existing ``OUT`` is refused unless ``overwrite``. With
+    ``compress`` the MCAP chunks are zstd-compressed (rosbag2's "storage" compression, which
+    ``ros2 bag play`` and Foxglove read natively): about 5x smaller for these topics.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
     from tqdm import tqdm
 
     from yieldpred_ros.conversions import map_to_msg, spat_to_msg, tracked_frame_to_msg, typestore_namespace
@@ -164,6 +167,8 @@ def write_replay(
     start_s = end_s = math.nan
     try:
         writer = Writer(partial / out.name, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
         try:
             conns = {
