@@ -1,0 +1,120 @@
+"""Per-vehicle driver characteristic lambda, updated online (paper IV-C), with expiry.
+
+Every ``update_period_s`` a vehicle's lambda is re-chosen among candidates around the current
+value: each candidate's prediction from where the vehicle was ``window_s`` ago is compared
+(ED, eq. 15) with where it actually went, and the closest wins. The next prediction uses the
+new value. Efficiency weights (f1, f6) scale by ``2 lambda``, smoothness (f2) by
+``2 (1 - lambda)`` (``weights_file.lambda_scale``), so 0.5 is the learned average driver.
+The state lives here, keyed by vehicle id, so any caller (node, evaluation) shares it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from yieldpred_ros.core.types import ApproachState, FloatArray
+
+
+@dataclass(frozen=True)
+class DriverLambdaConfig:
+    """Sampling of lambda."""
+
+    initial: float = 0.5
+    """lambda of a vehicle never updated (the learned average driver)."""
+    step: float = 0.15
+    """Candidates are lambda - step, lambda, lambda + step (clipped to the bounds)."""
+    bounds: tuple[float, float] = (0.05, 0.95)
+    """Range of lambda."""
+    update_period_s: float = 0.5
+    """How often one vehicle's lambda is re-chosen [s]."""
+    window_s: float = 1.0
+    """Length of the observed stretch the candidates are compared on [s]."""
+    history_s: float = 2.0
+    """How much history is kept per vehicle [s]."""
+    expiry_s: float = 3.0
+    """A vehicle not observed for this long is forgotten [s]."""
+
+
+def euclidean_distance(x1: FloatArray, y1: FloatArray, x2: FloatArray, y2: FloatArray) -> float:
+    """ED of eq. (15): mean point-wise Euclidean distance."""
+    return float(np.mean(np.hypot(x1 - x2, y1 - y2)))
+
+
+#: (lambda, past state, stamps of the window points) -> predicted (s, l) at those points
+CandidatePredictor = Callable[[float, ApproachState, FloatArray], "tuple[FloatArray, FloatArray] | None"]
+
+
+class DriverLambdaTracker:
+    """History and lambda of every vehicle seen."""
+
+    def __init__(self, config: DriverLambdaConfig | None = None) -> None:
+        self.config = config or DriverLambdaConfig()
+        self._hist: dict[int, deque[ApproachState]] = {}
+        self._lam: dict[int, float] = {}
+        self._last_update: dict[int, float] = {}
+        self._last_seen: dict[int, float] = {}
+
+    def __len__(self) -> int:
+        return len(self._hist)
+
+    def observe(self, state: ApproachState) -> None:
+        h = self._hist.setdefault(state.vehicle_id, deque())
+        if h and state.stamp_s <= h[-1].stamp_s + 1e-9:
+            return
+        h.append(state)
+        while h and h[0].stamp_s < state.stamp_s - self.config.history_s - 1e-6:
+            h.popleft()
+        self._last_seen[state.vehicle_id] = state.stamp_s
+
+    def history(self, vehicle_id: int) -> list[ApproachState]:
+        return list(self._hist.get(vehicle_id, ()))
+
+    def value(self, vehicle_id: int) -> float:
+        return self._lam.get(vehicle_id, self.config.initial)
+
+    def due(self, vehicle_id: int, now_s: float) -> bool:
+        last = self._last_update.get(vehicle_id)
+        return last is None or now_s - last >= self.config.update_period_s - 1e-6
+
+    def candidates(self, vehicle_id: int) -> list[float]:
+        lo, hi = self.config.bounds
+        lam = self.value(vehicle_id)
+        vals = {round(min(max(lam + d, lo), hi), 6) for d in (-self.config.step, 0.0, self.config.step)}
+        return sorted(vals)
+
+    def update(self, vehicle_id: int, now_s: float, predict: CandidatePredictor) -> float | None:
+        """Re-choose lambda from the last ``window_s`` of history; None if too little history."""
+        hist = self.history(vehicle_id)
+        self._last_update[vehicle_id] = now_s
+        start_t = now_s - self.config.window_s
+        past = [s for s in hist if s.stamp_s >= start_t - 0.051]
+        if len(past) < 3 or past[0].stamp_s > start_t + 0.051:
+            return None
+        start, after = past[0], past[1:]
+        stamps = np.array([s.stamp_s for s in after])
+        xs = np.array([-s.distance_to_stop_bar_m for s in after])
+        ys = np.array([s.lateral_offset_m for s in after])
+        best, best_ed = self.value(vehicle_id), np.inf
+        for lam in self.candidates(vehicle_id):
+            pred = predict(lam, start, stamps)
+            if pred is None:
+                continue
+            ed = euclidean_distance(pred[0], pred[1], xs, ys)
+            if ed < best_ed - 1e-9:
+                best, best_ed = lam, ed
+        self._lam[vehicle_id] = best
+        return best
+
+    def expire(self, now_s: float) -> list[int]:
+        """Forget vehicles not seen for ``expiry_s``; returns their ids."""
+        gone = [v for v, t in self._last_seen.items() if now_s - t > self.config.expiry_s]
+        for v in gone:
+            self._hist.pop(v, None)
+            self._lam.pop(v, None)
+            self._last_update.pop(v, None)
+            self._last_seen.pop(v, None)
+        return gone

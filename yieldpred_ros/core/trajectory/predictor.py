@@ -1,0 +1,403 @@
+"""Online trajectory prediction for every vehicle on every approach (paper IV-C).
+
+What is published per vehicle (``PredictedTrajectory`` per mode):
+
+* past the stop bar, or on green: PASS only, probability 1 (rule);
+* yellow: PASS and STOP with the intention's probabilities (rule P=1/0 without one: it can
+  reach the bar within the remaining yellow at its current speed -> PASS);
+* red, upstream of the bar: STOP with the intention's P(stop) (1 without one), plus PASS only
+  if the intention gives it a non-zero probability (red runners);
+* unknown phase: PASS only, probability 1.
+
+Vehicles are predicted front to back per lane; a follower's car-following term uses the
+leader's prediction in its most likely mode (constant-speed extrapolation beyond its end, or
+from the follower's measured gap and leader speed when the leader is not predicted). Solver
+failure, NaN input or an exhausted cycle budget give a constant-velocity trajectory with
+``fallback=True`` and ``status`` naming the reason; ``predict`` itself never raises for data.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from yieldpred_ros.core.geometry import Approach, IntersectionMap
+from yieldpred_ros.core.trajectory.baseline import constant_velocity
+from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
+from yieldpred_ros.core.trajectory.optimizer import (
+    OptimizerConfig,
+    ProblemInput,
+    TrajectoryOptimizer,
+    WarmStart,
+)
+from yieldpred_ros.core.trajectory.queue import QueueConfig, QueueSlot, launch_step, queue_slot, red_end_time
+from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
+from yieldpred_ros.core.types import (
+    ApproachState,
+    FloatArray,
+    Intention,
+    IntentionEstimate,
+    IntentionSource,
+    PredictedTrajectory,
+)
+
+
+@dataclass(frozen=True)
+class PredictorConfig:
+    """Online prediction settings."""
+
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    """Problem (2); must match the one the weights were learned with."""
+    queue: QueueConfig = field(default_factory=QueueConfig)
+    """Stop target and launch model."""
+    driver_lambda: DriverLambdaConfig = field(default_factory=DriverLambdaConfig)
+    """Online lambda sampling."""
+    update_lambda: bool = True
+    """Sample lambda online (False: every driver is the learned average, lambda = 0.5)."""
+    lambda_max_distance_m: float = 120.0
+    """Sample lambda only for vehicles closer than this to the bar (budget) [m]."""
+    cycle_budget_s: float = 0.35
+    """Wall-time budget of one predict call [s]: vehicles left over get flagged CV, and lambda
+    updates (done after every vehicle is predicted, nearest to the bar first) stop there."""
+
+
+@dataclass(frozen=True)
+class PredictorStats:
+    """What the last ``predict`` call did."""
+
+    n_vehicles: int = 0
+    n_solves: int = 0
+    n_fallbacks: int = 0
+    n_lambda_updates: int = 0
+    solve_ms_median: float = math.nan
+    solve_ms_max: float = math.nan
+    cycle_ms: float = math.nan
+
+
+@dataclass
+class _Leader:
+    s_rear: FloatArray | None  # rear s at points 1..N
+    slot: QueueSlot | None
+
+
+def extend_to_horizon(s: FloatArray, v_last: float, n: int, dt_s: float) -> FloatArray:
+    """Pad a (leader) position sequence to ``n`` points at constant speed ``v_last``."""
+    if len(s) >= n:
+        return s[:n]
+    if len(s) == 0:
+        raise ValueError("extend_to_horizon needs at least one known position")
+    k = np.arange(1, n - len(s) + 1, dtype=np.float64)
+    return np.concatenate([s, s[-1] + max(v_last, 0.0) * dt_s * k])
+
+
+class TrajectoryPredictor:
+    """Predicts PASS/STOP trajectories of every vehicle; keeps per-vehicle lambda and warm starts."""
+
+    def __init__(
+        self, weights: TrajectoryWeights, map: IntersectionMap, config: PredictorConfig | None = None
+    ):
+        self.weights = weights
+        self.map = map
+        self.config = cfg = config or PredictorConfig()
+        self.optimizer = TrajectoryOptimizer(cfg.optimizer)
+        self.lambdas = DriverLambdaTracker(cfg.driver_lambda)
+        self._warm: dict[tuple[int, int], tuple[float, WarmStart]] = {}
+        self._last_states: dict[int, ApproachState] = {}
+        self.last_stats = PredictorStats()
+
+    # -- state ------------------------------------------------------------------------------
+    def observe(self, states: Sequence[ApproachState]) -> None:
+        """Every input cycle (10 Hz): history for the lambda update."""
+        for s in states:
+            self.lambdas.observe(s)
+            self._last_states[s.vehicle_id] = s
+
+    def expire(self, now_s: float) -> None:
+        """Forget vehicles not seen for the lambda expiry time."""
+        gone = set(self.lambdas.expire(now_s))
+        for vid, st in list(self._last_states.items()):
+            if vid in gone or now_s - st.stamp_s > self.config.driver_lambda.expiry_s:
+                self._last_states.pop(vid, None)
+        for key, (t, _) in list(self._warm.items()):
+            if now_s - t > self.config.driver_lambda.expiry_s:
+                self._warm.pop(key, None)
+
+    # -- modes -------------------------------------------------------------------------------
+    @staticmethod
+    def modes_for(state: ApproachState, est: IntentionEstimate | None) -> list[tuple[Intention, float]]:
+        """Modes to publish and their probabilities (see module docstring)."""
+        learned = est is not None and est.source != IntentionSource.NONE and math.isfinite(est.p_pass)
+        if state.distance_to_stop_bar_m <= 0.0 or state.phase.is_green:
+            return [(Intention.PASS, 1.0)]
+        if state.phase.is_yellow:
+            if learned and est is not None:
+                return [(Intention.PASS, est.p_pass), (Intention.STOP, est.p_stop)]
+            rem = state.yellow_remaining_s if math.isfinite(state.yellow_remaining_s) else 0.0
+            p = 1.0 if state.speed_mps * rem >= state.distance_to_stop_bar_m else 0.0
+            return [(Intention.PASS, p), (Intention.STOP, 1.0 - p)]
+        if state.phase.is_red:
+            if learned and est is not None and est.p_pass > 0.0:
+                return [(Intention.PASS, est.p_pass), (Intention.STOP, est.p_stop)]
+            return [(Intention.STOP, 1.0 if not learned or est is None else est.p_stop)]
+        return [(Intention.PASS, 1.0)]
+
+    # -- prediction ---------------------------------------------------------------------------
+    def predict(
+        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
+    ) -> list[PredictedTrajectory]:
+        t_cycle = time.perf_counter()
+        cfg, n, dt = self.config, self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+        lanes: dict[tuple[int, int, int, int], list[ApproachState]] = defaultdict(list)
+        for s in states:
+            lanes[(s.intersection_id, s.direction, s.movement, s.lane)].append(s)
+        out: list[PredictedTrajectory] = []
+        solve_times: list[float] = []
+        n_fb = 0
+        leaders: dict[int, _Leader] = {}
+        by_id = {s.vehicle_id: s for s in states}
+        order: list[tuple[Approach | None, ApproachState]] = []
+        for (iid, d, m, _lane), group in lanes.items():
+            ap = self.map.find(iid, d, m)
+            group.sort(
+                key=lambda s: s.distance_to_stop_bar_m if math.isfinite(s.distance_to_stop_bar_m) else 1e9
+            )
+            order.extend((ap, s) for s in group)
+        for ap, st in order:
+            est = intentions.get(st.vehicle_id)
+            modes = self.modes_for(st, est)
+            over_budget = time.perf_counter() - t_cycle > cfg.cycle_budget_s
+            lead = self._leader_future(st, by_id, leaders, n, dt)
+            red_end = red_end_time(st, cfg.queue)
+            leader_state = by_id.get(st.leader_id) if st.has_leader else None
+            slot = queue_slot(st, leader_state, lead.slot if lead else None, red_end, cfg.queue)
+            lam = self.lambdas.value(st.vehicle_id) if cfg.update_lambda else 0.5
+            best_p, best_traj, best_mode = -1.0, None, Intention.PASS
+            for mode, p in modes:
+                reason = self._bad_input(st, ap)
+                if reason is None and over_budget:
+                    reason = "cycle budget exhausted"
+                if reason is not None:
+                    traj = self._fallback(st, ap, mode, p, lam, now_s, reason)
+                    n_fb += 1
+                else:
+                    assert ap is not None
+                    inp = self._problem(st, mode, lam, lead.s_rear if lead else None, slot, now_s)
+                    key = (st.vehicle_id, int(mode))
+                    warm = None
+                    if key in self._warm:
+                        t_w, w = self._warm[key]
+                        warm = w.shifted(round((st.stamp_s - t_w) / dt), n)
+                    sol = self.optimizer.solve(inp, warm)
+                    solve_times.append(sol.solve_time_s)
+                    if sol.success:
+                        self._warm[key] = (st.stamp_s, sol.warm)
+                        traj = self._to_msg(st, ap, mode, p, lam, now_s, sol.x, sol.y, sol.v, sol.a, sol.psi)
+                    else:
+                        self._warm.pop(key, None)
+                        traj = self._fallback(st, ap, mode, p, lam, now_s, f"solver: {sol.status}")
+                        n_fb += 1
+                out.append(traj)
+                if p > best_p:
+                    best_p, best_traj, best_mode = p, traj, mode
+            if best_traj is not None:
+                s_front = -best_traj.distance_to_stop_bar_m
+                leaders[st.vehicle_id] = _Leader(
+                    s_front - st.length_m if np.all(np.isfinite(s_front)) else None,
+                    slot if best_mode == Intention.STOP else None,
+                )
+        n_lam = 0
+        if cfg.update_lambda:
+            for _ap, st in sorted(order, key=lambda o: o[1].distance_to_stop_bar_m):
+                if time.perf_counter() - t_cycle > cfg.cycle_budget_s:
+                    break
+                if not (0.0 < st.distance_to_stop_bar_m < cfg.lambda_max_distance_m):
+                    continue
+                if not self.lambdas.due(st.vehicle_id, now_s) or _ap is None:
+                    continue
+                mode = max(self.modes_for(st, intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
+                if self.lambdas.update(st.vehicle_id, now_s, self._candidate_fn(mode, now_s)) is not None:
+                    n_lam += 1
+        ms = np.asarray(solve_times) * 1e3
+        self.last_stats = PredictorStats(
+            n_vehicles=len(order),
+            n_solves=len(solve_times),
+            n_fallbacks=n_fb,
+            n_lambda_updates=n_lam,
+            solve_ms_median=float(np.median(ms)) if len(ms) else math.nan,
+            solve_ms_max=float(np.max(ms)) if len(ms) else math.nan,
+            cycle_ms=(time.perf_counter() - t_cycle) * 1e3,
+        )
+        return out
+
+    # -- helpers ---------------------------------------------------------------------------------
+    @staticmethod
+    def _bad_input(st: ApproachState, ap: Approach | None) -> str | None:
+        if ap is None:
+            return f"no approach {st.intersection_id}/{st.direction}/{st.movement} in the map"
+        vals = (
+            st.distance_to_stop_bar_m,
+            st.lateral_offset_m,
+            st.speed_mps,
+            st.accel_mps2,
+            st.heading_rel_rad,
+        )
+        if not all(math.isfinite(v) for v in vals):
+            return "non-finite input state"
+        return None
+
+    def _leader_future(
+        self,
+        st: ApproachState,
+        by_id: Mapping[int, ApproachState],
+        leaders: Mapping[int, _Leader],
+        n: int,
+        dt: float,
+    ) -> _Leader | None:
+        if not st.has_leader:
+            return None
+        known = leaders.get(st.leader_id)
+        if known is not None and known.s_rear is not None:
+            ls = by_id.get(st.leader_id)
+            v_last = ls.speed_mps if ls is not None else 0.0
+            return _Leader(extend_to_horizon(known.s_rear, v_last, n, dt), known.slot)
+        if math.isfinite(st.gap_m):
+            v_l = st.leader_speed_mps if math.isfinite(st.leader_speed_mps) else st.speed_mps
+            rear0 = -st.distance_to_stop_bar_m + st.gap_m
+            rear = rear0 + max(v_l, 0.0) * dt * np.arange(1, n + 1, dtype=np.float64)
+            return _Leader(rear, known.slot if known else None)
+        return None
+
+    def _problem(
+        self,
+        st: ApproachState,
+        mode: Intention,
+        lam: float,
+        lead: FloatArray | None,
+        slot: QueueSlot,
+        now_s: float,
+    ) -> ProblemInput:
+        n, dt = self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+        stop = mode == Intention.STOP
+        v_lim = st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.6
+        return ProblemInput(
+            x0=-st.distance_to_stop_bar_m,
+            y0=st.lateral_offset_m,
+            v0=st.speed_mps,
+            a0=st.accel_mps2,
+            psi0=st.heading_rel_rad,
+            v_lim=v_lim,
+            weights=self.weights.effective(mode, lam),
+            lead_rear=lead,
+            x_queue=slot.x_queue_m if stop else 0.0,
+            i_launch=launch_step(slot.t_launch_s, st.stamp_s, n, dt) if stop else 0,
+            cap=stop,
+        )
+
+    def _candidate_fn(self, mode: Intention, now_s: float):  # type: ignore[no-untyped-def]
+        """Prediction from a past state for one lambda candidate, with the leader's observed path."""
+        n, dt = self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+
+        def run(lam: float, start: ApproachState, stamps: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+            if self._bad_input(start, self.map.find(start.intersection_id, start.direction, start.movement)):
+                return None
+            lead = None
+            if start.has_leader:
+                hist = self.lambdas.history(start.leader_id)
+                t_pts = start.stamp_s + dt * np.arange(1, n + 1)
+                if hist:
+                    ht = np.array([h.stamp_s for h in hist])
+                    hs = np.array([-h.distance_to_stop_bar_m - h.length_m for h in hist])
+                    known = t_pts <= ht[-1] + 1e-6
+                    s_known = np.interp(t_pts[known], ht, hs)
+                    lead = extend_to_horizon(s_known, hist[-1].speed_mps, n, dt) if len(s_known) else None
+                if lead is None and math.isfinite(start.gap_m):
+                    v_l = start.leader_speed_mps if math.isfinite(start.leader_speed_mps) else start.speed_mps
+                    rear0 = -start.distance_to_stop_bar_m + start.gap_m
+                    lead = np.asarray(rear0 + max(v_l, 0.0) * (t_pts - start.stamp_s), dtype=np.float64)
+            slot = queue_slot(start, None, None, red_end_time(start, self.config.queue), self.config.queue)
+            sol = self.optimizer.solve(self._problem(start, mode, lam, lead, slot, start.stamp_s))
+            if not sol.success:
+                return None
+            k = np.clip(np.round((stamps - start.stamp_s) / dt).astype(int) - 1, 0, n - 1)
+            return sol.x[k], sol.y[k]
+
+        return run
+
+    def _to_msg(
+        self,
+        st: ApproachState,
+        ap: Approach,
+        mode: Intention,
+        p: float,
+        lam: float,
+        now_s: float,
+        s: FloatArray,
+        lat: FloatArray,
+        v: FloatArray,
+        a: FloatArray,
+        psi: FloatArray,
+        fallback: bool = False,
+        status: str = "ok",
+    ) -> PredictedTrajectory:
+        n, dt = len(s), self.config.optimizer.dt_s
+        half = st.length_m / 2.0
+        sc, lc = s - half * np.cos(psi), lat - half * np.sin(psi)
+        xy = np.array([ap.to_map(float(a_), float(b_)) for a_, b_ in zip(sc, lc, strict=True)]).reshape(n, 2)
+        return PredictedTrajectory(
+            vehicle_id=st.vehicle_id,
+            stamp_s=now_s,
+            mode=mode,
+            probability=float(p),
+            driver_lambda=float(lam),
+            dt_s=dt,
+            t_s=(st.stamp_s - now_s) + dt * np.arange(1, n + 1, dtype=np.float64),
+            x_m=xy[:, 0],
+            y_m=xy[:, 1],
+            distance_to_stop_bar_m=-s,
+            speed_mps=v,
+            accel_mps2=a,
+            heading_rad=ap.heading_rad + psi,
+            fallback=fallback,
+            status=status,
+        )
+
+    def _fallback(
+        self,
+        st: ApproachState,
+        ap: Approach | None,
+        mode: Intention,
+        p: float,
+        lam: float,
+        now_s: float,
+        reason: str,
+    ) -> PredictedTrajectory:
+        n, dt = self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+        s, lat, v = constant_velocity(
+            -st.distance_to_stop_bar_m, st.lateral_offset_m, st.speed_mps, st.heading_rel_rad, n, dt
+        )
+        psi = np.full(n, st.heading_rel_rad if math.isfinite(st.heading_rel_rad) else 0.0)
+        if ap is None:
+            nan = np.full(n, math.nan)
+            return PredictedTrajectory(
+                st.vehicle_id,
+                now_s,
+                mode,
+                float(p),
+                float(lam),
+                dt,
+                (st.stamp_s - now_s) + dt * np.arange(1, n + 1, dtype=np.float64),
+                nan,
+                nan.copy(),
+                -s,
+                v,
+                np.zeros(n),
+                nan.copy(),
+                True,
+                reason,
+            )
+        return self._to_msg(st, ap, mode, p, lam, now_s, s, lat, v, np.zeros(n), psi, True, reason)
