@@ -35,9 +35,17 @@ def _random_case(rng: np.random.Generator, k: int) -> ProblemInput:
         lead = rng.uniform(5, 30) - 10 + np.arange(1, 31) * 0.1 * rng.uniform(0, 15)
     stop = k % 3 == 0
     return ProblemInput(
-        x0=-rng.uniform(5, 80), y0=rng.uniform(-1, 1), v0=rng.uniform(0, 16), a0=rng.uniform(-3, 2),
-        psi0=rng.uniform(-0.05, 0.05), v_lim=15.6, weights=W_STOP if stop else W_PASS,
-        lead_rear=lead, x_queue=-2.0, i_launch=30 if stop else 0, cap=stop,
+        x0=-rng.uniform(5, 80),
+        y0=rng.uniform(-1, 1),
+        v0=rng.uniform(0, 16),
+        a0=rng.uniform(-3, 2),
+        psi0=rng.uniform(-0.05, 0.05),
+        v_lim=15.6,
+        weights=W_STOP if stop else W_PASS,
+        lead_rear=lead,
+        x_queue=-2.0,
+        i_launch=30 if stop else 0,
+        cap=stop,
     )
 
 
@@ -71,8 +79,18 @@ def test_traj_warm_start_reaches_same_optimum(fast: TrajectoryOptimizer) -> None
 
 
 def test_traj_stop_mode_respects_queue(fast: TrajectoryOptimizer) -> None:
-    inp = ProblemInput(x0=-20.0, y0=0.0, v0=10.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
-                       x_queue=-2.0, i_launch=30, cap=True)
+    inp = ProblemInput(
+        x0=-20.0,
+        y0=0.0,
+        v0=10.0,
+        a0=0.0,
+        psi0=0.0,
+        v_lim=15.6,
+        weights=W_STOP,
+        x_queue=-2.0,
+        i_launch=30,
+        cap=True,
+    )
     sol = fast.solve(inp)
     assert sol.success
     assert sol.x.max() <= -2.0 + 1e-3
@@ -81,8 +99,18 @@ def test_traj_stop_mode_respects_queue(fast: TrajectoryOptimizer) -> None:
 
 def test_traj_stop_infeasible_overshoots_minimally(fast: TrajectoryOptimizer) -> None:
     # 15 m/s, 5 m before the queue: cannot stop (needs > 16 m at -7 m/s^2) -> soft cap, drivable
-    inp = ProblemInput(x0=-7.0, y0=0.0, v0=15.0, a0=0.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
-                       x_queue=-2.0, i_launch=30, cap=True)
+    inp = ProblemInput(
+        x0=-7.0,
+        y0=0.0,
+        v0=15.0,
+        a0=0.0,
+        psi0=0.0,
+        v_lim=15.6,
+        weights=W_STOP,
+        x_queue=-2.0,
+        i_launch=30,
+        cap=True,
+    )
     sol = fast.solve(inp)
     assert sol.success
     _assert_drivable(sol, fast.config)
@@ -93,8 +121,18 @@ def test_traj_stop_infeasible_overshoots_minimally(fast: TrajectoryOptimizer) ->
 def test_traj_noisy_deceleration_at_standstill_is_projected(fast: TrajectoryOptimizer) -> None:
     cfg = fast.config
     assert feasible_initial_accel(0.2, -5.0, cfg) > -5.0
-    inp = ProblemInput(x0=-3.0, y0=0.0, v0=0.2, a0=-5.0, psi0=0.0, v_lim=15.6, weights=W_STOP,
-                       x_queue=-2.0, i_launch=30, cap=True)
+    inp = ProblemInput(
+        x0=-3.0,
+        y0=0.0,
+        v0=0.2,
+        a0=-5.0,
+        psi0=0.0,
+        v_lim=15.6,
+        weights=W_STOP,
+        x_queue=-2.0,
+        i_launch=30,
+        cap=True,
+    )
     sol = fast.solve(inp)
     assert sol.success
     _assert_drivable(sol, cfg)

@@ -1,0 +1,129 @@
+"""TrajectoryPredictor on a synthetic approach: modes per signal state, leaders, fallbacks."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from yieldpred_ros.core.trajectory.predictor import PredictorConfig, TrajectoryPredictor, extend_to_horizon
+from yieldpred_ros.core.trajectory.synthetic import SyntheticScene, simulate_scene
+from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
+from yieldpred_ros.core.types import ApproachState, Intention
+
+
+@pytest.fixture(scope="module")
+def scene() -> SyntheticScene:
+    return simulate_scene(5, duration_s=80.0)
+
+
+def _states(scene: SyntheticScene, t: float) -> list[ApproachState]:
+    out = []
+    for tr in scene.tracks:
+        r = tr.index_at(t)
+        if r is not None:
+            out.append(tr.state(r))
+    return out
+
+
+@pytest.fixture(scope="module")
+def predictor(scene: SyntheticScene) -> TrajectoryPredictor:
+    return TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig())
+
+
+def test_traj_predict_yellow_instant(scene: SyntheticScene, predictor: TrajectoryPredictor) -> None:
+    ep = scene.episodes[0]
+    t = ep.yellow_start_s + 0.5
+    for k in range(-15, 6):
+        predictor.observe(_states(scene, t + 0.1 * k))
+    states = _states(scene, t)
+    trajs = predictor.predict(states, {}, t)
+    ids = {s.vehicle_id for s in states}
+    assert {tj.vehicle_id for tj in trajs} == ids
+    stats = predictor.last_stats
+    assert stats.n_vehicles == len(states) and stats.n_solves >= len(states)
+    ap = scene.map.approaches[0]
+    for st in states:
+        mine = [tj for tj in trajs if tj.vehicle_id == st.vehicle_id]
+        if st.in_yellow and st.distance_to_stop_bar_m > 0:
+            assert {tj.mode for tj in mine} == {Intention.PASS, Intention.STOP}
+            assert sum(tj.probability for tj in mine) == pytest.approx(1.0)
+        if st.distance_to_stop_bar_m <= 0:
+            assert [tj.mode for tj in mine] == [Intention.PASS]
+        for tj in mine:
+            assert not tj.fallback, tj.status
+            assert tj.t_s.shape == (30,) and tj.t_s[0] == pytest.approx(0.1)
+            # geometric centre = front bumper minus half a length along the heading
+            s_front = -tj.distance_to_stop_bar_m[0]
+            psi = tj.heading_rad[0] - ap.heading_rad
+            s_c, _ = ap.to_road(tj.x_m[0], tj.y_m[0])
+            assert s_c == pytest.approx(s_front - st.length_m / 2 * math.cos(psi), abs=1e-6)
+    # followers never drive into their leader's predicted (most likely) path
+    best = {}
+    for tj in trajs:
+        if tj.vehicle_id not in best or tj.probability > best[tj.vehicle_id].probability:
+            best[tj.vehicle_id] = tj
+    for st in states:
+        if st.has_leader and st.leader_id in best:
+            lead = best[st.leader_id]
+            gap = -lead.distance_to_stop_bar_m - 4.5 - (-best[st.vehicle_id].distance_to_stop_bar_m)
+            assert gap.min() > 0.0
+
+
+def test_traj_nan_state_is_flagged_fallback(scene: SyntheticScene, predictor: TrajectoryPredictor) -> None:
+    st = _states(scene, 10.0)[0]
+    bad = dataclasses.replace(st, speed_mps=float("nan"))
+    out = predictor.predict([bad], {}, 10.0)
+    assert out and all(tj.fallback and "non-finite" in tj.status for tj in out)
+
+
+def test_traj_unknown_approach_is_flagged_fallback(
+    scene: SyntheticScene, predictor: TrajectoryPredictor
+) -> None:
+    st = dataclasses.replace(_states(scene, 10.0)[0], intersection_id=99)
+    out = predictor.predict([st], {}, 10.0)
+    assert out and all(tj.fallback and "no approach" in tj.status for tj in out)
+    assert np.all(np.isnan(out[0].x_m))
+
+
+def test_traj_budget_exhausted_gives_flagged_cv(scene: SyntheticScene) -> None:
+    pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(cycle_budget_s=0.0))
+    states = _states(scene, 20.0)
+    out = pred.predict(states, {}, 20.0)
+    assert out and all(tj.fallback and "budget" in tj.status for tj in out)
+    st = states[0]
+    tj = next(t for t in out if t.vehicle_id == st.vehicle_id)
+    np.testing.assert_allclose(
+        np.diff(tj.distance_to_stop_bar_m), -st.speed_mps * np.cos(st.heading_rel_rad) * 0.1
+    )
+
+
+def test_traj_leader_prediction_shorter_than_horizon_is_extended() -> None:
+    s = np.array([1.0, 2.0, 3.0])
+    out = extend_to_horizon(s, 10.0, 6, 0.1)
+    np.testing.assert_allclose(out, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    with pytest.raises(ValueError, match="at least one known position"):
+        extend_to_horizon(np.array([]), 10.0, 6, 0.1)
+
+
+def test_traj_stop_mode_not_published_past_the_bar(
+    scene: SyntheticScene, predictor: TrajectoryPredictor
+) -> None:
+    ep = scene.episodes[0]
+    st = dataclasses.replace(
+        ep.track.state(int(ep.yellow_rows()[0])), distance_to_stop_bar_m=-3.0, speed_mps=14.0
+    )
+    out = predictor.predict([st], {}, st.stamp_s)
+    assert [tj.mode for tj in out] == [Intention.PASS] and out[0].probability == 1.0
+
+
+def test_traj_expire_forgets_vehicles(scene: SyntheticScene) -> None:
+    pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map)
+    states = _states(scene, 20.0)
+    pred.observe(states)
+    pred.predict(states, {}, 20.0)
+    assert len(pred.lambdas) == len(states)
+    pred.expire(60.0)
+    assert len(pred.lambdas) == 0 and not pred._warm

@@ -1,0 +1,242 @@
+#!/usr/bin/env python3
+"""Benchmark of the trajectory stage (not a test): solver speed, training time, predictor cycle, ADE.
+
+Figures printed (and written as JSON with --out):
+  * solve: median/p95 ms of the fast path (sqpmethod + qrqp, Gauss-Newton), cold and warm
+    started, vs IPOPT on the same problems, and the largest relative objective difference;
+  * train: IRL on ``--train-trajectories`` synthetic yellow trajectories (half pass, half stop);
+  * cycle: one predictor cycle for ``--vehicles`` vehicles x 2 modes (a yellow on many approaches);
+  * eval: rolling V-B ADE vs constant velocity on a test scene of a different seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from yieldpred_ros.core.geometry import Approach, IntersectionMap
+from yieldpred_ros.core.tracks import YellowEpisode
+from yieldpred_ros.core.trajectory.irl import IrlConfig
+from yieldpred_ros.core.trajectory.optimizer import (
+    OptimizerConfig,
+    ProblemInput,
+    SolverSettings,
+    TrajectoryOptimizer,
+)
+from yieldpred_ros.core.trajectory.predictor import PredictorConfig, TrajectoryPredictor
+from yieldpred_ros.core.trajectory.synthetic import simulate_scene
+from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
+from yieldpred_ros.core.types import Intention, IntentionEstimate, IntentionSource
+
+
+def naive_intention(states):  # type: ignore[no-untyped-def]
+    out = []
+    for s in states:
+        if s.phase.is_yellow:
+            p = 1.0 if s.speed_mps * s.yellow_remaining_s >= s.distance_to_stop_bar_m else 0.0
+            out.append(IntentionEstimate(s.vehicle_id, s.stamp_s, p, 1.0 - p, IntentionSource.RULE))
+    return out
+
+
+def random_cases(weights: TrajectoryWeights, k: int, seed: int) -> list[ProblemInput]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(k):
+        stop = i % 2 == 0
+        lead: np.ndarray | None = None
+        if i % 3:
+            lead = rng.uniform(5, 30) - 10 + np.arange(1, 31) * 0.1 * rng.uniform(0, 15)
+        out.append(
+            ProblemInput(
+                x0=-rng.uniform(5, 80),
+                y0=rng.uniform(-1, 1),
+                v0=rng.uniform(0, 16),
+                a0=rng.uniform(-3, 2),
+                psi0=rng.uniform(-0.05, 0.05),
+                v_lim=15.6,
+                weights=weights.effective(Intention.STOP if stop else Intention.PASS, rng.uniform(0.2, 0.8)),
+                lead_rear=lead,
+                x_queue=-2.0 - rng.uniform(0, 20) * stop,
+                i_launch=30 if stop else 0,
+                cap=stop,
+            )
+        )
+    return out
+
+
+def ms(v: list[float]) -> float:
+    return float(np.median(v) * 1e3)
+
+
+def bench_solve(weights: TrajectoryWeights, k: int) -> dict[str, Any]:
+    fast = TrajectoryOptimizer()
+    ref = TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="ipopt")))
+    cold, warm, ipo, rel, fails = [], [], [], [], 0
+    for inp in random_cases(weights, k, 1):
+        a = fast.solve(inp)
+        # the next 0.5 s cycle: the vehicle moved on as predicted, warm start shifted by 5 steps
+        nxt = dataclasses.replace(
+            inp, x0=float(a.x[4]), v0=float(a.v[4]), a0=float(a.a[4]), psi0=float(a.psi[4]), y0=float(a.y[4])
+        )
+        w = fast.solve(nxt, a.warm.shifted(5, fast.n))
+        b = ref.solve(inp)
+        cold.append(a.solve_time_s)
+        warm.append(w.solve_time_s)
+        ipo.append(b.solve_time_s)
+        fails += (not a.success) + (not w.success)
+        if a.success and b.success:
+            rel.append(abs(a.objective - b.objective) / max(abs(b.objective), 1e-9))
+    return {
+        "n_problems": k,
+        "fast_cold_median_ms": ms(cold),
+        "fast_warm_median_ms": ms(warm),
+        "fast_warm_p95_ms": float(np.percentile(warm, 95) * 1e3),
+        "ipopt_median_ms": ms(ipo),
+        "speedup_warm_vs_ipopt": ms(ipo) / ms(warm),
+        "max_rel_objective_diff": float(np.max(rel)),
+        "n_failed_fast": fails,
+    }
+
+
+def bench_train(n_traj: int, seeds: list[int]) -> tuple[TrajectoryWeights, dict[str, Any]]:
+    scs = [simulate_scene(s, duration_s=900.0) for s in seeds]
+    per: dict[Intention, list[tuple[int, YellowEpisode]]] = {Intention.PASS: [], Intention.STOP: []}
+    for k, sc in enumerate(scs):
+        for e in sc.episodes:
+            per[e.label].append((k, e))
+    n_pass = min(n_traj // 2, len(per[Intention.PASS]))
+    chosen = per[Intention.PASS][:n_pass] + per[Intention.STOP][: n_traj - n_pass]
+    # one scene per episode: train each scene's episodes with its own lookup, merged demos
+    from yieldpred_ros.core.trajectory.irl import Demonstration, build_demonstrations, learn_mode
+
+    cfg = IrlConfig()
+    t0 = time.perf_counter()
+    demos: dict[Intention, list[Demonstration]] = {Intention.PASS: [], Intention.STOP: []}
+    for k, sc in enumerate(scs):
+        d = build_demonstrations([e for kk, e in chosen if kk == k], sc.track_of, cfg)
+        for m, lst in demos.items():
+            lst.extend(d[m])
+    opt = TrajectoryOptimizer(cfg.optimizer)
+    rp = learn_mode(demos[Intention.PASS][: cfg.max_demos_per_mode], Intention.PASS, cfg, opt)
+    rs = learn_mode(demos[Intention.STOP][: cfg.max_demos_per_mode], Intention.STOP, cfg, opt)
+    dt = time.perf_counter() - t0
+    w = TrajectoryWeights(
+        tuple(map(float, rp.theta)),
+        tuple(map(float, rs.theta)),
+        tuple(map(float, rp.normalisers)),
+        tuple(map(float, rs.normalisers)),
+        config={"trained": True, "synthetic_seeds": seeds},
+        curve={"pass": rp.curve, "stop": rs.curve},
+    )
+    return w, {
+        "n_trajectories": len(chosen),
+        "n_pass_trajectories": n_pass,
+        "n_demos_pass": len(demos[Intention.PASS]),
+        "n_demos_stop": len(demos[Intention.STOP]),
+        "train_s": dt,
+        "iterations_pass": len(rp.curve),
+        "iterations_stop": len(rs.curve),
+        "final_gap_pass": rp.curve[-1]["gap"],
+        "final_gap_stop": rs.curve[-1]["gap"],
+    }
+
+
+def bench_cycle(weights: TrajectoryWeights, n_vehicles: int) -> dict[str, Any]:
+    """n_vehicles on yellow, spread over 8 approaches x 3 lanes, leaders in every lane."""
+    sc = simulate_scene(9, duration_s=120.0)
+    base = simulate_scene(9, duration_s=120.0).map.approaches[0]
+    aps, states = [], []
+    ep = sc.episodes[0]
+    t = ep.yellow_start_s + 0.5
+    rows = [(tr, tr.index_at(t)) for tr in sc.tracks]
+    template = [tr.state(r) for tr, r in rows if r is not None]
+    k = 0
+    for iid in range(1, 100):
+        ap = Approach(iid, 1, 1, base.stop_bar, base.speed_limit_mps, lane_count=2)
+        aps.append(ap)
+        for st in template:
+            if k >= n_vehicles:
+                break
+            states.append(
+                dataclasses.replace(
+                    st,
+                    intersection_id=iid,
+                    vehicle_id=iid * 1000 + st.vehicle_id,
+                    leader_id=(iid * 1000 + st.leader_id) if st.leader_id >= 0 else -1,
+                )
+            )
+            k += 1
+        if k >= n_vehicles:
+            break
+    mp = IntersectionMap(tuple(aps))
+    pred = TrajectoryPredictor(weights, mp, PredictorConfig(cycle_budget_s=10.0))
+    prev = [dataclasses.replace(s, stamp_s=s.stamp_s - 1.0 + 0.1 * j) for j in range(10) for s in states]
+    pred.observe(prev)
+    out = {}
+    for name, tt in (("cold", t), ("warm", t + 0.5)):
+        ss = [dataclasses.replace(s, stamp_s=tt) for s in states]
+        pred.observe(ss)
+        trajs = pred.predict(ss, {}, tt)
+        stats = pred.last_stats
+        out.update(
+            {
+                f"{name}_cycle_ms": stats.cycle_ms,
+                f"{name}_n_solves": stats.n_solves,
+                f"{name}_n_lambda_updates": stats.n_lambda_updates,
+                f"{name}_solve_ms_median": stats.solve_ms_median,
+                f"{name}_n_fallbacks": stats.n_fallbacks,
+                f"{name}_n_trajectories": len(trajs),
+            }
+        )
+    out["n_vehicles"] = len(states)
+    return out
+
+
+def bench_eval(weights: TrajectoryWeights, seed: int) -> dict[str, Any]:
+    from yieldpred_ros.evaluation.trajectory import evaluate_trajectories
+
+    sc = simulate_scene(seed, duration_s=300.0)
+    res: dict[str, Any] = evaluate_trajectories(sc.episodes, sc.tracks, weights, sc.map, naive_intention)
+    return dict(res["trajectory"])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--problems", type=int, default=200, help="random problems for the solver benchmark")
+    ap.add_argument("--train-trajectories", type=int, default=60, help="yellow trajectories for IRL")
+    ap.add_argument("--vehicles", type=int, default=200, help="vehicles in the predictor cycle benchmark")
+    ap.add_argument("--skip", nargs="*", default=[], choices=["solve", "train", "cycle", "eval"])
+    ap.add_argument("--out", type=Path, default=None, help="directory for bench_trajectory.json + weights")
+    args = ap.parse_args()
+    res: dict[str, object] = {}
+    weights = TrajectoryWeights.default()
+    if "train" not in args.skip:
+        weights, res["train"] = bench_train(args.train_trajectories, [101, 102, 103])
+        print("train", json.dumps(res["train"]), flush=True)
+    if "solve" not in args.skip:
+        res["solve"] = bench_solve(weights, args.problems)
+        print("solve", json.dumps(res["solve"]), flush=True)
+    if "cycle" not in args.skip:
+        res["cycle"] = bench_cycle(weights, args.vehicles)
+        print("cycle", json.dumps(res["cycle"]), flush=True)
+    if "eval" not in args.skip:
+        res["eval"] = bench_eval(weights, 201)
+        print("eval", json.dumps(res["eval"]), flush=True)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench_trajectory.json").write_text(json.dumps(res, indent=1))
+        weights.save(args.out / "trajectory.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
