@@ -92,16 +92,25 @@ def _run(
     oracle: bool,
 ) -> list[_Rec]:
     n, dt = pcfg.optimizer.horizon_steps, pcfg.optimizer.dt_s
-    by_yellow: dict[float, list[YellowEpisode]] = defaultdict(list)
+    by_yellow: dict[tuple[float, int], list[YellowEpisode]] = defaultdict(list)
     for ep in episodes:
-        by_yellow[round(ep.yellow_start_s, 1)].append(ep)
+        by_yellow[(round(ep.yellow_start_s, 1), ep.track.intersection_id)].append(ep)
     recs: list[_Rec] = []
-    for y0, eps in sorted(by_yellow.items()):
+    for (y0, _), eps in sorted(by_yellow.items()):
         labels = {ep.vehicle_id: ep.label for ep in eps}
         done: set[int] = set()
         pred = TrajectoryPredictor(weights, map, pcfg)
         t_end = y0 + cfg.follow_s
-        active = [tr for tr in tracks if tr.t[0] <= t_end and tr.t[-1] >= y0 - cfg.lead_in_s]
+        # the approaches these episodes are on: their queues and leaders are all that matter,
+        # and predicting the rest of the corridor would only cost time
+        approaches = {(ep.track.intersection_id, ep.track.direction) for ep in eps}
+        active = [
+            tr
+            for tr in tracks
+            if (tr.intersection_id, tr.direction) in approaches
+            and tr.t[0] <= t_end
+            and tr.t[-1] >= y0 - cfg.lead_in_s
+        ]
         stride = round(cfg.period_s / dt)
         k0 = -round(cfg.lead_in_s / dt)
         for k in range(k0, round(cfg.follow_s / dt) + 1):

@@ -13,6 +13,7 @@ from yieldpred_ros.core.trajectory.irl import (
     build_demonstrations,
     learn_mode,
     train_trajectory_weights,
+    train_trajectory_weights_from,
 )
 from yieldpred_ros.core.trajectory.optimizer import (
     OptimizerConfig,
@@ -55,4 +56,5 @@ __all__ = [
     "queue_slot",
     "red_end_time",
     "train_trajectory_weights",
+    "train_trajectory_weights_from",
 ]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from tqdm import tqdm
@@ -79,9 +79,7 @@ class Demonstration:
     stamp_s: float
 
 
-def leader_rear_future(
-    leader: ApproachTrack | None, stamps: FloatArray
-) -> FloatArray | None:
+def leader_rear_future(leader: ApproachTrack | None, stamps: FloatArray) -> FloatArray | None:
     """Leader's rear ``s`` at ``stamps``; constant speed past the end of its track."""
     if leader is None or len(leader) == 0:
         return None
@@ -136,9 +134,17 @@ def demonstrations_from_episode(
         stop = ep.label == Intention.STOP
         i_launch = launch_step(t_launch, float(t[r]), n, cfg.optimizer.dt_s) if stop else 0
         prob = ProblemInput(
-            x0=float(s[r]), y0=float(lat[r]), v0=float(v[r]), a0=float(a[r]), psi0=float(psi[r]),
-            v_lim=float(tr.f("speed_limit_mps")[r]), weights=np.zeros(6), lead_rear=lead,
-            x_queue=x_queue, i_launch=i_launch, cap=ep.label == Intention.STOP,
+            x0=float(s[r]),
+            y0=float(lat[r]),
+            v0=float(v[r]),
+            a0=float(a[r]),
+            psi0=float(psi[r]),
+            v_lim=float(tr.f("speed_limit_mps")[r]),
+            weights=np.zeros(6),
+            lead_rear=lead,
+            x_queue=x_queue,
+            i_launch=i_launch,
+            cap=ep.label == Intention.STOP,
         )
         mask = np.zeros(n)
         mask[:i_launch] = 1.0
@@ -247,8 +253,26 @@ def train_trajectory_weights(
     progress: bool = True,
 ) -> TrajectoryWeights:
     """theta_pass and theta_stop, trained separately on pass and stop episodes."""
+    return train_trajectory_weights_from([(episodes, lookup)], cfg, progress)
+
+
+def train_trajectory_weights_from(
+    sources: Sequence[tuple[Sequence[YellowEpisode], TrackLookup]],
+    cfg: IrlConfig | None = None,
+    progress: bool = True,
+) -> TrajectoryWeights:
+    """Like :func:`train_trajectory_weights` over several datasets, each with its own track
+    lookup (vehicle ids of different replays collide, so leaders are found per source)."""
     cfg = cfg or IrlConfig()
-    demos = build_demonstrations(episodes, lookup, cfg)
+    uncapped = replace(cfg, max_demos_per_mode=2**31 - 1)
+    demos: dict[Intention, list[Demonstration]] = {Intention.PASS: [], Intention.STOP: []}
+    for episodes, lookup in sources:
+        for mode, lst in build_demonstrations(episodes, lookup, uncapped).items():
+            demos[mode].extend(lst)
+    for mode, lst in demos.items():
+        if len(lst) > cfg.max_demos_per_mode:
+            idx = np.linspace(0, len(lst) - 1, cfg.max_demos_per_mode).round().astype(int)
+            demos[mode] = [lst[i] for i in idx]
     opt = TrajectoryOptimizer(cfg.optimizer)
     res = {m: learn_mode(demos[m], m, cfg, opt, progress) for m in (Intention.PASS, Intention.STOP)}
     rp, rs = res[Intention.PASS], res[Intention.STOP]
@@ -262,7 +286,11 @@ def train_trajectory_weights(
         "optimizer": asdict(cfg.optimizer),
     }
     return TrajectoryWeights(
-        tuple(float(x) for x in rp.theta), tuple(float(x) for x in rs.theta),
-        tuple(float(x) for x in rp.normalisers), tuple(float(x) for x in rs.normalisers),
-        FEATURE_NAMES, config, {"pass": rp.curve, "stop": rs.curve},
+        tuple(float(x) for x in rp.theta),
+        tuple(float(x) for x in rs.theta),
+        tuple(float(x) for x in rp.normalisers),
+        tuple(float(x) for x in rs.normalisers),
+        FEATURE_NAMES,
+        config,
+        {"pass": rp.curve, "stop": rs.curve},
     )

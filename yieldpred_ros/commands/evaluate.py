@@ -1,0 +1,36 @@
+"""`yieldpred evaluate`: paper-style figures on a test bag against the naive/CV baselines."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--bag",
+        type=Path,
+        required=True,
+        metavar="TEST_BAG",
+        help="rosbag2 replay to evaluate on (not the one trained on)",
+    )
+    parser.add_argument(
+        "--models",
+        type=Path,
+        required=True,
+        metavar="MODELDIR",
+        help="directory written by `yieldpred train`",
+    )
+    parser.add_argument("--report", type=Path, required=True, metavar="OUT.json", help="JSON report to write")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG figures here")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run(args: argparse.Namespace) -> int:
+    from yieldpred_ros.report import format_table
+    from yieldpred_ros.workflow import evaluate_models
+
+    result = evaluate_models(args.bag, args.models, args.report, args.plots, progress=not args.quiet)
+    print(format_table(result))
+    print(f"report: {args.report}")
+    return 0

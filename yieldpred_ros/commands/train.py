@@ -1,0 +1,59 @@
+"""`yieldpred train`: learn the intention network and the IRL trajectory weights from bags."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--bag",
+        type=Path,
+        action="append",
+        required=True,
+        metavar="TRAIN_BAG",
+        help="rosbag2 replay to train on (repeatable); evaluate on a bag of another seed",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="MODELDIR",
+        help="directory for intention.json, trajectory.json and training.json",
+    )
+    parser.add_argument(
+        "--no-select",
+        action="store_true",
+        help="skip choosing bin counts / prior strength by vehicle-level cross-validation",
+    )
+    parser.add_argument(
+        "--trajectory-demos",
+        type=int,
+        default=60,
+        metavar="N",
+        help="training trajectories for IRL, half pass and half stop as in the paper (default 60)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run(args: argparse.Namespace) -> int:
+    from yieldpred_ros.core.errors import ConfigError
+    from yieldpred_ros.workflow import train_models
+
+    if args.trajectory_demos < 2:
+        raise ConfigError(f"--trajectory-demos must be at least 2, got {args.trajectory_demos}")
+    info = train_models(
+        args.bag,
+        args.out,
+        select=not args.no_select,
+        n_trajectory_demos=args.trajectory_demos,
+        progress=not args.quiet,
+    )
+    print(
+        f"trained on {info['n_episodes']} yellow-light episodes "
+        f"({info['n_pass']} pass / {info['n_stop']} stop) -> {args.out}"
+    )
+    print(f"  intention model {info['intention']['version']} ({info['intention']['training_s']} s)")
+    print(f"  trajectory weights: {info['trajectory'].get('status', 'trained')}")
+    return 0
