@@ -128,3 +128,16 @@ def test_traj_leader_future_extrapolates_past_track_end() -> None:
     v_last = tr.f("speed_mps")[-1]
     assert np.diff(rear)[-1] == pytest.approx(v_last * 0.1, rel=1e-6)
     assert leader_rear_future(tr, tr.t[0] - 1.0 + 0.1 * np.arange(1, 31)) is None
+
+
+def test_traj_irl_fixed_features_held_and_curve_reports_them() -> None:
+    opt = TrajectoryOptimizer()
+    demos = _demos(np.array([1.0, 4.0, 1.0, 1.0, 1.0, 1.0]), 8, opt)
+    res = learn_mode(demos, Intention.PASS, IrlConfig(max_iterations=15), opt, progress=False)
+    # heading / lateral acceleration: theta stays at 1, gap still reported, not in "gap"
+    assert res.theta[3] == pytest.approx(1.0) and res.theta[4] == pytest.approx(1.0)
+    rec = res.curve[-1]
+    assert "gap_heading" in rec
+    learned = [abs(rec[f"gap_{k}"]) for k in ("speed_limit", "acceleration", "car_following")]
+    assert rec["gap"] == pytest.approx(max(learned)) or res.converged
+    assert res.converged or len(res.curve) < 15 or rec["gap"] < res.curve[0]["gap"]

@@ -127,3 +127,45 @@ def test_traj_expire_forgets_vehicles(scene: SyntheticScene) -> None:
     assert len(pred.lambdas) == len(states)
     pred.expire(60.0)
     assert len(pred.lambdas) == 0 and not pred._warm
+
+
+def test_traj_standing_shortcut_matches_the_optimum(predictor: TrajectoryPredictor) -> None:
+    # a vehicle standing at its queue slot on red, launch beyond the horizon: the closed form
+    # (hold position) must be what the optimiser itself would give
+    from yieldpred_ros.core.trajectory.optimizer import ProblemInput
+
+    w = TrajectoryWeights.default().effective(Intention.STOP, 0.5)
+    inp = ProblemInput(
+        x0=-8.0,
+        y0=0.2,
+        v0=0.0,
+        a0=0.0,
+        psi0=0.0,
+        v_lim=15.6,
+        weights=w,
+        lead_rear=np.full(30, -5.5),
+        x_queue=-8.0,
+        i_launch=30,
+        cap=True,
+    )
+    assert predictor._standing(inp)
+    sol = predictor.optimizer.solve(inp)
+    assert sol.success
+    np.testing.assert_allclose(sol.x, -8.0, atol=0.05)
+    np.testing.assert_allclose(sol.v, 0.0, atol=0.05)
+    # launch inside the horizon, moving, or well behind the slot: solve instead
+    assert not predictor._standing(dataclasses.replace(inp, i_launch=20))
+    assert not predictor._standing(dataclasses.replace(inp, v0=1.0))
+    assert not predictor._standing(dataclasses.replace(inp, x0=-12.0))
+    assert not predictor._standing(dataclasses.replace(inp, cap=False))
+
+
+def test_traj_lambda_updates_alternate_halves() -> None:
+    from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaTracker
+
+    tr = DriverLambdaTracker()
+    # never-updated vehicles: even ids in even 0.5 s slots, odd ids in odd ones
+    assert tr.due(2, 10.0) and not tr.due(3, 10.0)
+    assert tr.due(3, 10.5) and not tr.due(2, 10.5)
+    tr._last_update[2] = 10.0
+    assert not tr.due(2, 10.5) and tr.due(2, 11.0)

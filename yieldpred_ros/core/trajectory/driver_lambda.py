@@ -10,6 +10,7 @@ The state lives here, keyed by vehicle id, so any caller (node, evaluation) shar
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,8 +30,13 @@ class DriverLambdaConfig:
     """Candidates are lambda - step, lambda, lambda + step (clipped to the bounds)."""
     bounds: tuple[float, float] = (0.05, 0.95)
     """Range of lambda."""
-    update_period_s: float = 0.5
-    """How often one vehicle's lambda is re-chosen [s]."""
+    update_period_s: float = 1.0
+    """How often one vehicle's lambda is re-chosen [s]. With predictions every 0.5 s the
+    vehicles are staggered in two halves by id parity (``stagger_s``), so each cycle updates
+    about half of them (was every vehicle every 0.5 s: half the predictor's cycle time)."""
+    stagger_s: float = 0.5
+    """A vehicle's first update waits for its half: even ids in even multiples of this, odd
+    ids in odd ones [s] (then every ``update_period_s``, so the halves stay apart)."""
     window_s: float = 1.0
     """Length of the observed stretch the candidates are compared on [s]."""
     history_s: float = 2.0
@@ -78,7 +84,11 @@ class DriverLambdaTracker:
 
     def due(self, vehicle_id: int, now_s: float) -> bool:
         last = self._last_update.get(vehicle_id)
-        return last is None or now_s - last >= self.config.update_period_s - 1e-6
+        if last is None:
+            # first update in the vehicle's half: even ids in even stagger slots, odd in odd
+            slot = math.floor(now_s / self.config.stagger_s + 1e-6)
+            return slot % 2 == vehicle_id % 2
+        return now_s - last >= self.config.update_period_s - 1e-6
 
     def candidates(self, vehicle_id: int) -> list[float]:
         lo, hi = self.config.bounds
@@ -99,7 +109,8 @@ class DriverLambdaTracker:
         xs = np.array([-s.distance_to_stop_bar_m for s in after])
         ys = np.array([s.lateral_offset_m for s in after])
         best, best_ed = self.value(vehicle_id), np.inf
-        for lam in self.candidates(vehicle_id):
+        # current value first: it wins ties, and each solve warm-starts from the previous one
+        for lam in sorted(self.candidates(vehicle_id), key=lambda c: abs(c - self.value(vehicle_id))):
             pred = predict(lam, start, stamps)
             if pred is None:
                 continue

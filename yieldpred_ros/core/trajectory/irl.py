@@ -9,6 +9,12 @@ Update (paper eqs. 12-14): with ``eta = log theta`` and normalised features,
 ``grad = mean f(s_j^theta) - mean f(s_j)``, ``eta += alpha * grad * theta``. The cost is
 ``theta^T f``: a feature the optimum has *more* of than the demos gets a higher weight, so
 the gap shrinks. Each demo's solve is warm-started from its previous iteration.
+
+Which features are learned: all of the mode's except ``IrlConfig.fixed_features`` (heading and
+lateral acceleration, held at theta = 1 because the optimiser cannot reproduce the demos'
+lateral wander, see there). Stopping: converged when the largest projected gap of the learned
+features is below ``gap_threshold``; stalled when theta stops moving; else the iteration cap.
+The per-iteration gap of every feature is in ``IrlResult.curve`` (and the weights file).
 An empty demonstration set for a mode raises ``InputDataError`` naming the mode (a model
 trained without stop examples would silently predict nonsense stops).
 """
@@ -53,7 +59,21 @@ class IrlConfig:
     max_iterations: int = 40
     """Iteration limit of Algorithm 1."""
     gap_threshold: float = 0.03
-    """Stop when the largest |projected normalised feature gap| is below this."""
+    """Stop when the largest |projected normalised feature gap| of the learned features is
+    below this (converged)."""
+    fixed_features: tuple[int, ...] = (3, 4)
+    """Features whose theta is held at its start value (1 = the demos' mean size) and that do
+    not count towards convergence: heading (d) and lateral acceleration (e). The optimiser has
+    no lateral target, so its optimum straightens out for *any* theta > 0 (their optimised
+    value is ~0 against the demos' wander: normalised gap -1.0 at every iteration); the
+    gradient would only walk their theta down to the bound, 0.5 per iteration at most, and
+    with theta -> 0 the heading would stop decaying and the prediction drift sideways.
+    Their gap is still reported in the curve."""
+    stall_step: float = 2e-3
+    """Also stop (not converged, ``stalled``) when no learned eta moved more than this for
+    ``stall_iterations`` iterations in a row: the remaining gap cannot be closed."""
+    stall_iterations: int = 3
+    """See ``stall_step``."""
     theta_bounds: tuple[float, float] = (1e-2, 1e2)
     """theta is kept in these bounds; a feature pinned at a bound with its gradient pushing
     outwards (e.g. heading: the optimum always straightens out, demos wander) no longer counts
@@ -213,6 +233,8 @@ def learn_mode(
     warm: list[WarmStart | None] = [None] * len(demos)
     curve: list[dict[str, float]] = []
     converged = False
+    learned = mask * np.array([0.0 if k in cfg.fixed_features else 1.0 for k in range(6)])
+    n_still = 0
     bar = tqdm(range(cfg.max_iterations), desc=f"IRL {name}", disable=not progress, leave=False)
     for it in bar:
         w = theta / norm * mask
@@ -226,7 +248,7 @@ def learn_mode(
         f_opt = f_opt / len(demos) / norm
         grad = (f_opt - f_demo) * mask
         pinned = ((eta <= lo + 0.05) & (grad < 0)) | ((eta >= hi - 0.05) & (grad > 0))
-        gap = float(np.max(np.abs(np.where(pinned, 0.0, grad))))
+        gap = float(np.max(np.abs(np.where(pinned, 0.0, grad * learned))))
         rec = {"iteration": float(it), "gap": gap, "n_failed": float(n_fail)}
         rec.update({f"theta_{FEATURE_NAMES[k]}": float(theta[k]) for k in range(6)})
         rec.update({f"gap_{FEATURE_NAMES[k]}": float(grad[k]) for k in range(6)})
@@ -235,9 +257,14 @@ def learn_mode(
         if gap < cfg.gap_threshold:
             converged = True
             break
-        step = np.clip(cfg.learning_rate * grad * theta, -cfg.max_step, cfg.max_step)
-        eta = np.clip(eta + step, lo, hi)
+        step = np.clip(cfg.learning_rate * grad * learned * theta, -cfg.max_step, cfg.max_step)
+        eta_new = np.clip(eta + step, lo, hi)
+        n_still = n_still + 1 if float(np.max(np.abs(eta_new - eta))) < cfg.stall_step else 0
+        eta = eta_new
         theta = np.exp(eta)
+        if n_still >= cfg.stall_iterations:
+            rec["stalled"] = 1.0
+            break
     bar.close()
     return IrlResult(theta, norm, curve, converged)
 

@@ -65,16 +65,21 @@ class SolverSettings:
     """``sqpmethod`` (fast path, with ``qpsol``) or ``ipopt`` (reference)."""
     qpsol: str = "qrqp"
     """QP solver inside sqpmethod."""
-    max_iter: int = 40
-    """Iteration limit; reaching it is reported as a failure (-> fallback)."""
-    tol: float = 1e-8
-    """Primal and dual stopping tolerance."""
+    max_iter: int = 20
+    """Iteration limit; reaching it is reported as a failure (-> fallback). With a shifted warm
+    start the median is 1-2 Gauss-Newton iterations; 20 bounds the rare hard case."""
+    tol: float = 1e-6
+    """Primal and dual stopping tolerance (1e-6 reaches IPOPT's objective to ~1e-5 relative,
+    median; 1e-8 only costs iterations)."""
     max_cpu_time_s: float = 0.05
     """IPOPT wall-time limit per solve [s] (sqpmethod is bounded by max_iter)."""
     gauss_newton: bool = True
     """sqpmethod: Gauss-Newton Hessian (PSD by construction) instead of the exact one."""
-    max_iter_ls: int = 3
-    """sqpmethod line-search iterations."""
+    max_iter_ls: int = 0
+    """sqpmethod line-search iterations. 0 = full Gauss-Newton steps: the least-squares cost is
+    mildly nonlinear and the constraints linear, so full steps converge; with a line search,
+    warm-started solves ended with ``Search_Direction_Becomes_Too_Small`` (58 of 342 solves of
+    one bench cycle) at points that were in fact optimal."""
 
     def to_options(self) -> dict[str, Any]:
         if self.method == "sqpmethod":
@@ -340,6 +345,9 @@ class TrajectoryOptimizer:
         self._lbx_lon, self._ubx_lon = np.tile(lo, n), np.tile(hi, n)
         self._lbg_lon = np.tile([0.0, 0.0, 0.0, -inf], n)
         self._ubg_lon = np.tile([0.0, 0.0, 0.0, 0.0], n)
+        # per solve, at points without a cap (pass mode, stop points after launch) the slack is
+        # fixed at 0 and the cap row is free, so qrqp's active set starts right instead of
+        # discovering up to N slack bounds one per iteration (see ``solve``)
 
         # --- lateral --------------------------------------------------------------------
         Wl = ca.SX.sym("w_lat", self.LAT_W * n)
@@ -446,13 +454,18 @@ class TrajectoryOptimizer:
             [[inp.x0, v0, a0, inp.v_lim], wts, [inp.x_queue, has], lead, mask, cap, np.cos(psi_prev), psi]
         )
         x0_lon = self._cold_lon(inp.x0, v0, a0, psi_prev)
+        capped = cap < NO_CAP_M
+        ubx_lon = self._ubx_lon.copy()
+        ubx_lon[self.LON_W - 1 :: self.LON_W] = np.where(capped, np.inf, 0.0)
+        ubg_lon = self._ubg_lon.copy()
+        ubg_lon[self.LON_G - 1 :: self.LON_G] = np.where(capped, 0.0, np.inf)
         lon, ok_lon, st_lon, it_lon = self._lon(
             x0_lon,
             p_lon,
             self._lbx_lon,
-            self._ubx_lon,
+            ubx_lon,
             self._lbg_lon,
-            self._ubg_lon,
+            ubg_lon,
             None if warm is None else warm.lon,
         )
         st = lon[0].reshape(n, self.LON_W)

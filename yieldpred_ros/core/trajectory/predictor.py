@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -74,6 +74,8 @@ class PredictorStats:
     n_solves: int = 0
     n_fallbacks: int = 0
     n_lambda_updates: int = 0
+    n_closed_form: int = 0
+    """Predictions given in closed form without a solve (standing in a queue, see ``_standing``)."""
     solve_ms_median: float = math.nan
     solve_ms_max: float = math.nan
     cycle_ms: float = math.nan
@@ -107,6 +109,9 @@ class TrajectoryPredictor:
         self.optimizer = TrajectoryOptimizer(cfg.optimizer)
         self.lambdas = DriverLambdaTracker(cfg.driver_lambda)
         self._warm: dict[tuple[int, int], tuple[float, WarmStart]] = {}
+        # past warm starts per (vehicle, mode), oldest first: the lambda candidates start from
+        # a state ``window_s`` old, and the solution made at that state is their warm start
+        self._warm_hist: dict[tuple[int, int], deque[tuple[float, WarmStart]]] = {}
         self._last_states: dict[int, ApproachState] = {}
         self.last_stats = PredictorStats()
 
@@ -126,6 +131,12 @@ class TrajectoryPredictor:
         for key, (t, _) in list(self._warm.items()):
             if now_s - t > self.config.driver_lambda.expiry_s:
                 self._warm.pop(key, None)
+        keep = self.config.driver_lambda.history_s + 0.5
+        for key, hist in list(self._warm_hist.items()):
+            while hist and now_s - hist[0][0] > keep:
+                hist.popleft()
+            if not hist:
+                self._warm_hist.pop(key, None)
 
     # -- modes -------------------------------------------------------------------------------
     @staticmethod
@@ -158,6 +169,7 @@ class TrajectoryPredictor:
         out: list[PredictedTrajectory] = []
         solve_times: list[float] = []
         n_fb = 0
+        n_short = 0
         leaders: dict[int, _Leader] = {}
         by_id = {s.vehicle_id: s for s in states}
         order: list[tuple[Approach | None, ApproachState]] = []
@@ -188,6 +200,13 @@ class TrajectoryPredictor:
                     assert ap is not None
                     inp = self._problem(st, mode, lam, lead.s_rear if lead else None, slot, now_s)
                     key = (st.vehicle_id, int(mode))
+                    if self._standing(inp):
+                        traj = self._standing_msg(st, ap, mode, p, lam, now_s, inp)
+                        n_short += 1
+                        out.append(traj)
+                        if p > best_p:
+                            best_p, best_traj, best_mode = p, traj, mode
+                        continue
                     warm = None
                     if key in self._warm:
                         t_w, w = self._warm[key]
@@ -196,6 +215,7 @@ class TrajectoryPredictor:
                     solve_times.append(sol.solve_time_s)
                     if sol.success:
                         self._warm[key] = (st.stamp_s, sol.warm)
+                        self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         traj = self._to_msg(st, ap, mode, p, lam, now_s, sol.x, sol.y, sol.v, sol.a, sol.psi)
                     else:
                         self._warm.pop(key, None)
@@ -228,6 +248,7 @@ class TrajectoryPredictor:
             n_solves=len(solve_times),
             n_fallbacks=n_fb,
             n_lambda_updates=n_lam,
+            n_closed_form=n_short,
             solve_ms_median=float(np.median(ms)) if len(ms) else math.nan,
             solve_ms_max=float(np.max(ms)) if len(ms) else math.nan,
             cycle_ms=(time.perf_counter() - t_cycle) * 1e3,
@@ -301,6 +322,9 @@ class TrajectoryPredictor:
     def _candidate_fn(self, mode: Intention, now_s: float):  # type: ignore[no-untyped-def]
         """Prediction from a past state for one lambda candidate, with the leader's observed path."""
         n, dt = self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+        # candidates of one update share their start state: each solve warm-starts from the
+        # previous candidate's solution, the first from the prediction made at that state
+        chain: list[WarmStart] = []
 
         def run(lam: float, start: ApproachState, stamps: FloatArray) -> tuple[FloatArray, FloatArray] | None:
             if self._bad_input(start, self.map.find(start.intersection_id, start.direction, start.movement)):
@@ -320,13 +344,67 @@ class TrajectoryPredictor:
                     rear0 = -start.distance_to_stop_bar_m + start.gap_m
                     lead = np.asarray(rear0 + max(v_l, 0.0) * (t_pts - start.stamp_s), dtype=np.float64)
             slot = queue_slot(start, None, None, red_end_time(start, self.config.queue), self.config.queue)
-            sol = self.optimizer.solve(self._problem(start, mode, lam, lead, slot, start.stamp_s))
+            inp = self._problem(start, mode, lam, lead, slot, start.stamp_s)
+            if self._standing(inp):
+                return np.full(len(stamps), inp.x0), np.full(len(stamps), inp.y0)
+            warm = chain[-1] if chain else self._past_warm(start.vehicle_id, mode, start.stamp_s)
+            sol = self.optimizer.solve(inp, warm)
             if not sol.success:
                 return None
+            chain.append(sol.warm)
             k = np.clip(np.round((stamps - start.stamp_s) / dt).astype(int) - 1, 0, n - 1)
             return sol.x[k], sol.y[k]
 
         return run
+
+    def _past_warm(self, vehicle_id: int, mode: Intention, stamp_s: float) -> WarmStart | None:
+        """Warm start of the newest solution made at or before ``stamp_s``, shifted to it."""
+        hist = self._warm_hist.get((vehicle_id, int(mode)))
+        if not hist:
+            return None
+        dt, n = self.config.optimizer.dt_s, self.config.optimizer.horizon_steps
+        for t_w, w in reversed(hist):
+            if t_w <= stamp_s + 1e-6:
+                return w.shifted(round((stamp_s - t_w) / dt), n)
+        return None
+
+    STANDING_SPEED_MPS = 0.1
+    """Shortcut threshold: below this speed (and |a| below ``STANDING_ACCEL_MPS2``) ..."""
+    STANDING_ACCEL_MPS2 = 0.3
+    STANDING_SLOT_TOL_M = 0.5
+    """... at most this far behind its queue slot ..."""
+
+    def _standing(self, inp: ProblemInput) -> bool:
+        """Closed-form case, no solve: a vehicle standing in its queue slot in stop mode whose
+        launch is beyond the horizon. The cap keeps ``x <= x_queue`` for all N points and f6
+        pulls ``x`` to ``x_queue``, which it already holds, so the optimum stays put (``v = a =
+        0``, any jerk or creep only adds cost). Holding also past the slot: it cannot reverse."""
+        n = self.config.optimizer.horizon_steps
+        return (
+            inp.cap
+            and inp.i_launch >= n
+            and abs(inp.v0) < self.STANDING_SPEED_MPS
+            and abs(inp.a0) < self.STANDING_ACCEL_MPS2
+            and inp.x0 >= inp.x_queue - self.STANDING_SLOT_TOL_M
+        )
+
+    def _standing_msg(
+        self,
+        st: ApproachState,
+        ap: Approach,
+        mode: Intention,
+        p: float,
+        lam: float,
+        now_s: float,
+        inp: ProblemInput,
+    ) -> PredictedTrajectory:
+        n = self.config.optimizer.horizon_steps
+        z = np.zeros(n)
+        psi = np.full(n, min(max(inp.psi0, -0.35), 0.35))
+        return self._to_msg(
+            st, ap, mode, p, lam, now_s, np.full(n, inp.x0), np.full(n, inp.y0), z, z.copy(), psi,
+            status="ok: standing in queue (closed form)",
+        )
 
     def _to_msg(
         self,
