@@ -7,6 +7,12 @@ Figures printed (and written as JSON with --out):
   * train: IRL on ``--train-trajectories`` synthetic yellow trajectories (half pass, half stop);
   * cycle: one predictor cycle for ``--vehicles`` vehicles x 2 modes (a yellow on many approaches);
   * eval: rolling V-B ADE vs constant velocity on a test scene of a different seed.
+
+Figures (2-core shared box, ``.venv/bin/python tools/bench_trajectory.py --skip eval``), commit
+502de82 vs 4cf92ae: warm solve median 0.70 ms (was 0.84), cold 1.74 (2.23); IPOPT 5.4 ms ->
+7.7x (target 10x, not met); max rel. objective diff vs IPOPT 2.8e-4 (was 2.9e-2); predictor
+cycle 200 vehicles x 2 modes 0.95 s cold / 1.1 s warm (was 1.7 / 1.96; 0 fallbacks, was 58);
+target 0.3 s not met: qrqp's QP time is ~90 % of a solve.
 """
 
 from __future__ import annotations
@@ -194,6 +200,7 @@ def bench_cycle(weights: TrajectoryWeights, n_vehicles: int) -> dict[str, Any]:
                 f"{name}_n_lambda_updates": stats.n_lambda_updates,
                 f"{name}_solve_ms_median": stats.solve_ms_median,
                 f"{name}_n_fallbacks": stats.n_fallbacks,
+                f"{name}_n_closed_form": stats.n_closed_form,
                 f"{name}_n_trajectories": len(trajs),
             }
         )
