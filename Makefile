@@ -3,12 +3,14 @@ VENV := .venv
 PY := $(VENV)/bin/python
 export MPLBACKEND := Agg
 
-.PHONY: setup test lint typecheck demo bench clean help
+.PHONY: setup test lint typecheck demo bench paper models clean help
 
 help:
 	@echo "make demo   - set up, then run the main job on the bundled sample (bags/)"
 	@echo "make test   - set up, then lint, type-check and run every test"
 	@echo "make bench  - set up, then run the speed benchmarks (figures in README)"
+	@echo "make paper  - set up, then simulate, train and evaluate the README's headline figures"
+	@echo "make models - copy the models trained by 'make paper' into config/models (shipped)"
 	@echo "make setup  - create .venv with ROS 2 Jazzy from PyPI and build yieldpred_msgs"
 	@echo "make clean  - remove build output (keeps .venv)"
 
@@ -29,6 +31,12 @@ demo: setup
 
 bench: setup
 	$(PY) tools/bench.py --out out/bench
+
+paper: setup
+	bash tools/reproduce_paper.sh out/paper
+
+models: paper
+	cp out/paper/models/intention.json out/paper/models/trajectory.json out/paper/models/training.json config/models/
 
 clean:
 	rm -rf build out .pytest_cache .mypy_cache .ruff_cache

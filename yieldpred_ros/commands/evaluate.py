@@ -23,6 +23,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--report", type=Path, required=True, metavar="OUT.json", help="JSON report to write")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG figures here")
+    parser.add_argument(
+        "--trajectory-episodes",
+        type=int,
+        default=60,
+        metavar="N",
+        help="test trajectories for the rolling 3 s evaluation, half pass half stop as the paper's 60",
+    )
+    parser.add_argument(
+        "--all-episodes", action="store_true", help="evaluate trajectories on every test episode (slow)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -30,7 +40,10 @@ def run(args: argparse.Namespace) -> int:
     from yieldpred_ros.report import format_table
     from yieldpred_ros.workflow import evaluate_models
 
-    result = evaluate_models(args.bag, args.models, args.report, args.plots, progress=not args.quiet)
+    n = None if args.all_episodes else args.trajectory_episodes
+    result = evaluate_models(
+        args.bag, args.models, args.report, args.plots, trajectory_episodes=n, progress=not args.quiet
+    )
     print(format_table(result))
     print(f"report: {args.report}")
     return 0

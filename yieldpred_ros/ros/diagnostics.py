@@ -12,11 +12,14 @@ last detail string, so an integrator can see what the node saw without a log.
 
 from __future__ import annotations
 
+import functools
 import statistics
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock
@@ -172,3 +175,27 @@ class NodeDiagnostics:
         array.header.stamp = self._node.get_clock().now().to_msg()
         array.status = [status]
         self._pub.publish(array)
+
+
+_Callback = TypeVar("_Callback", bound=Callable[..., Any])
+
+
+def guarded(callback: _Callback) -> _Callback:
+    """Decorate a node's subscription callback so that an unexpected exception is reported on
+    /diagnostics (ERROR, with its type and text) and logged, instead of propagating into the
+    executor and taking down every node of the process. The node needs ``self._diag``."""
+
+    @functools.wraps(callback)
+    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return callback(self, *args, **kwargs)
+        except Exception as exc:
+            text = f"{callback.__name__}: {type(exc).__name__}: {exc}"
+            try:
+                self._diag.issue("callback failed", text, level=ERROR)
+                self.get_logger().error(text)
+            except Exception:  # the report itself must not raise either
+                pass
+            return None
+
+    return wrapper  # type: ignore[return-value]

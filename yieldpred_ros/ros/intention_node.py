@@ -85,6 +85,7 @@ class IntentionNode(Node):
             self._types.ApproachStateArray, topics.APPROACH_STATES, self._on_states, qos.APPROACH_STATES_QOS
         )
 
+    @diag.guarded
     def _on_states(self, msg: Any) -> None:
         t0 = time.perf_counter()
         self._diag.tick(topics.APPROACH_STATES)

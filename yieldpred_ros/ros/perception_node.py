@@ -166,6 +166,7 @@ class PerceptionInputNode(Node):
             f"{len(imap.approaches)} approaches, intersections {list(imap.intersection_ids)} ({source})",
         )
 
+    @diag.guarded
     def _on_map(self, msg: Any) -> None:
         self._diag.tick(topics.INTERSECTION_MAP)
         try:
@@ -175,6 +176,7 @@ class PerceptionInputNode(Node):
             return
         self._set_map(imap, source="topic")
 
+    @diag.guarded
     def _on_spat(self, msg: Any) -> None:
         self._diag.tick(topics.SPAT)
         try:
@@ -189,6 +191,7 @@ class PerceptionInputNode(Node):
         if use:
             self._spat[snap.intersection_id] = snap
 
+    @diag.guarded
     def _on_tracked(self, msg: Any) -> None:
         t0 = time.perf_counter()
         self._diag.tick(topics.TRACKED_OBJECTS)
@@ -246,6 +249,7 @@ class PerceptionInputNode(Node):
         else:
             d.condition("stale_spat", diag.OK)
 
+    @diag.guarded
     def _on_incompatible_qos(self, info: Any) -> None:
         self._diag.issue(
             "incompatible qos",

@@ -3,8 +3,9 @@
 A thin adapter over ``core.trajectory.TrajectoryPredictor``. Every approach-state message is
 ``observe``d (the per-driver lambda is estimated from history). Prediction runs on a cadence of
 ``period_s`` of *data* time, not wall time: when the intentions for stamp t arrive (they carry
-the stamp of the states they were computed from) and t is at least ``period_s`` after the last
-prediction, the states of stamp t and those intentions are predicted together. A replay at any
+the stamp of the states they were computed from) and t is the first stamp of a new slot of the
+data-time grid (``core.cadence``), the states of stamp t and those intentions are predicted
+together. A replay at any
 rate -- or through the offline evaluation -- therefore produces the same predictions.
 """
 
@@ -25,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from yieldpred_ros import conversions
+from yieldpred_ros.core.cadence import cadence_slot
 from yieldpred_ros.core.errors import ModelFileError, YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
 from yieldpred_ros.ros import diagnostics as diag
@@ -151,6 +153,7 @@ class TrajectoryNode(Node):
         )
         self._diag.condition("map", diag.OK)
 
+    @diag.guarded
     def _on_map(self, msg: Any) -> None:
         try:
             imap = conversions.map_from_msg(msg)
@@ -170,6 +173,7 @@ class TrajectoryNode(Node):
         while len(buf) > _BUFFER:
             buf.popitem(last=False)
 
+    @diag.guarded
     def _on_states(self, msg: Any) -> None:
         self._diag.tick(topics.APPROACH_STATES)
         try:
@@ -193,6 +197,7 @@ class TrajectoryNode(Node):
         self._remember(self._states, key, states)
         self._maybe_predict(key)
 
+    @diag.guarded
     def _on_intentions(self, msg: Any) -> None:
         self._diag.tick(topics.INTENTIONS)
         try:
@@ -217,10 +222,10 @@ class TrajectoryNode(Node):
     def _maybe_predict(self, key: int) -> None:
         if self._predictor is None or key not in self._states or key not in self._intentions:
             return
-        period_us = round(float(self._params.values["period_s"]) * 1e6)
-        if self._last_prediction_key is not None and key - self._last_prediction_key < period_us:
+        slot = cadence_slot(key * 1e-6, float(self._params.values["period_s"]))
+        if self._last_prediction_key is not None and slot <= self._last_prediction_key:
             return
-        self._last_prediction_key = key
+        self._last_prediction_key = slot
         states = self._states[key]
         by_vehicle = {e.vehicle_id: e for e in self._intentions[key]}
         now_s = key * 1e-6
@@ -258,9 +263,15 @@ class TrajectoryNode(Node):
                 f"vehicle {fallbacks[0].vehicle_id}: {fallbacks[0].status}",
                 count=len(fallbacks),
             )
-        stats = getattr(self._predictor, "last_stats", None) or {}
-        for k, v in sorted(dict(stats).items()):
-            d.gauge(f"predictor {k}", v)
+        raw = getattr(self._predictor, "last_stats", None)
+        stats: dict[str, Any] = {}
+        if dataclasses.is_dataclass(raw) and not isinstance(raw, type):
+            stats = dataclasses.asdict(raw)
+        elif isinstance(raw, Mapping):
+            stats = dict(raw)
+        for k, v in sorted(stats.items()):
+            if isinstance(v, int | float | str):
+                d.gauge(f"predictor {k}", v)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,292 @@
+"""The demo job (see ``commands/demo.py``): live nodes vs offline pipeline vs ground truth."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from yieldpred_ros.core.errors import ConfigError, YieldpredError
+from yieldpred_ros.workflow import load_intention, load_trajectory, write_json_atomic
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    bag: Path | None
+    models: Path | None
+    train_bag: Path | None
+    out: Path
+    rate: float = 1.0
+    namespace: str = "/demo"
+    plots: bool = True
+
+
+def _say(step: int, text: str) -> None:
+    print(f"[{step}/6] {text}", flush=True)
+
+
+def default_sample_bag() -> Path:
+    for base in (REPO_ROOT, Path(sys.prefix) / "share" / "yieldpred_ros"):
+        candidate = base / "bags" / "sample"
+        if (candidate / "metadata.yaml").is_file():
+            return candidate
+    raise ConfigError("no bundled sample bag (bags/sample) found; pass --bag")
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "yieldpred_ros.cli", *args]
+
+
+def _environment() -> dict[str, str]:
+    """A domain of our own (unless the caller chose one) and discovery on this host only."""
+    env = dict(os.environ)
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def _run_live(opts: DemoOptions, bag: Path, models: Path, recorded: Path, log_dir: Path) -> float:
+    """Nodes in one process, replay in another; returns the replay's wall time."""
+    env = _environment()
+    if recorded.exists():
+        shutil.rmtree(recorded)
+    nodes_log = (log_dir / "nodes.log").open("w")
+    nodes = subprocess.Popen(
+        _cli("run", "--namespace", opts.namespace, "--models", str(models), "--record", str(recorded)),
+        env=env,
+        stdout=nodes_log,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while "started" not in (log_dir / "nodes.log").read_text():
+            if nodes.poll() is not None or time.monotonic() > deadline:
+                raise YieldpredError(
+                    f"the nodes did not start; see {log_dir / 'nodes.log'}:\n"
+                    + (log_dir / "nodes.log").read_text()[-2000:]
+                )
+            time.sleep(0.2)
+        time.sleep(2.0)  # the recorder discovers the output publishers
+        t0 = time.monotonic()
+        with (log_dir / "replay.log").open("w") as replay_log:
+            replay = subprocess.run(
+                _cli(
+                    "replay",
+                    str(bag),
+                    "--namespace",
+                    opts.namespace,
+                    "--rate",
+                    str(opts.rate),
+                    "--wait-subscribers",
+                    "30",
+                ),
+                env=env,
+                stdout=replay_log,
+                stderr=subprocess.STDOUT,
+                check=False,
+            )
+        wall = time.monotonic() - t0
+        if replay.returncode != 0:
+            raise YieldpredError(f"replay failed (exit {replay.returncode}); see {log_dir / 'replay.log'}")
+        time.sleep(3.0)  # the last trajectory cycle and the recorder's queue drain
+    finally:
+        if nodes.poll() is None:
+            nodes.send_signal(signal.SIGINT)
+            try:
+                nodes.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                nodes.kill()
+        nodes_log.close()
+    if not (recorded / "metadata.yaml").is_file():
+        raise YieldpredError(
+            f"the nodes left no complete recording at {recorded}; see {log_dir / 'nodes.log'}"
+        )
+    return wall
+
+
+def _offline(bag: Path, models: Path) -> tuple[list[Any], list[Any], list[Any]]:
+    """The node chain run in-process over the same bag: (intentions, naive, trajectories)."""
+    from yieldpred_ros.core.intention import NaivePredictor
+    from yieldpred_ros.core.trajectory import TrajectoryPredictor
+    from yieldpred_ros.data.bagio import open_replay
+    from yieldpred_ros.pipeline import OfflinePipeline
+
+    replay = open_replay(bag)
+    model, weights = load_intention(models), load_trajectory(models)
+    pipe = OfflinePipeline(replay.map, model, TrajectoryPredictor(weights, replay.map))
+    naive = NaivePredictor()
+    intentions: list[Any] = []
+    naive_estimates: list[Any] = []
+    trajectories: list[Any] = []
+    for step in pipe.run(replay.frames()):
+        intentions += step.intentions
+        naive_estimates += naive.predict(step.states)
+        if step.trajectories:
+            trajectories += step.trajectories
+    return intentions, naive_estimates, trajectories
+
+
+def run_demo(opts: DemoOptions) -> int:
+    from yieldpred_ros.data.dataset import load_dataset
+    from yieldpred_ros.evaluation.intention import evaluate_intention, evaluate_intention_from_estimates
+    from yieldpred_ros.evaluation.recorded import (
+        compare_intentions,
+        compare_trajectories,
+        read_recorded,
+        score_trajectories,
+    )
+    from yieldpred_ros.report import format_table
+    from yieldpred_ros.ros.runner import default_model_dir
+
+    t_start = time.monotonic()
+    out = opts.out
+    out.mkdir(parents=True, exist_ok=True)
+    bag = opts.bag or default_sample_bag()
+    models = opts.models or default_model_dir()
+    if opts.train_bag is not None:
+        if opts.train_bag.resolve() == bag.resolve():
+            raise ConfigError("--train-bag must differ from the demo bag (no training on the test data)")
+        from yieldpred_ros.workflow import train_models
+
+        _say(0, f"training models on {opts.train_bag}")
+        train_models([opts.train_bag], out / "models", progress=True)
+        models = out / "models"
+    load_intention(models)
+    load_trajectory(models)  # fail now, with a sentence, rather than inside the nodes
+
+    _say(1, f"loading ground truth from {bag}")
+    ds = load_dataset(bag, progress=False)
+    n_pass = sum(1 for e in ds.episodes if e.label.name == "PASS")
+    print(
+        f"      {ds.frames} frames, {len(ds.tracks)} vehicle tracks, {len(ds.episodes)} yellow-light "
+        f"episodes ({n_pass} pass / {len(ds.episodes) - n_pass} stop); models {models}"
+    )
+
+    _say(2, f"replaying it through the live nodes (namespace {opts.namespace}, rate {opts.rate}x) ...")
+    recorded = out / "predictions"
+    wall = _run_live(opts, bag, models, recorded, out)
+    live_int, live_traj = read_recorded(recorded)
+    print(
+        f"      {wall:.0f} s; recorded {len(live_int)} intentions and {len(live_traj)} trajectories "
+        f"-> {recorded}"
+    )
+
+    _say(3, "running the same stages offline over the same bag")
+    off_int, off_naive, off_traj = _offline(bag, models)
+
+    _say(4, "scoring against what the vehicles did")
+    plots = out / "plots" if opts.plots else None
+    offline_intention = evaluate_intention(load_intention(models), _naive(), list(ds.episodes), plots)
+    live_intention = evaluate_intention_from_estimates(live_int, list(ds.episodes), off_naive)
+    report: dict[str, Any] = {
+        "bag": str(bag),
+        "models": str(models),
+        "live": {
+            "intention": live_intention["intention"],
+            "trajectory": _trajectory_block(score_trajectories(live_traj, ds.track_of, ds.episodes)),
+        },
+        "offline": {
+            "intention": offline_intention["intention"],
+            "trajectory": _trajectory_block(score_trajectories(off_traj, ds.track_of, ds.episodes)),
+        },
+        "live_vs_offline": {
+            "intentions": compare_intentions(live_int, off_int),
+            "trajectories": compare_trajectories(live_traj, off_traj),
+        },
+        "replay_wall_s": round(wall, 1),
+    }
+
+    _say(5, "figures")
+    if plots is not None:
+        report["plots"] = [str(p) for p in sorted(plots.glob("*.png"))]
+        report["plots"] += _trajectory_figures(ds, live_traj, plots)
+    write_json_atomic(out / "report.json", report)
+
+    _say(6, "results (live nodes; the offline run of the same stages agrees as shown)")
+    print(format_table(report["live"]))
+    agree = report["live_vs_offline"]
+    ci, ct = agree["intentions"], agree["trajectories"]
+    print(
+        f"Live vs offline: {ci['n_common']} intentions in common, max |dP(pass)| "
+        f"{ci['max_abs_p_pass_difference']:.2e}; {ct['n_within_tolerance']}/{ct['n_common']} trajectories "
+        f"within {ct['tolerance_m']} m"
+    )
+    print(f"report: {out / 'report.json'}   figures: {plots}   ({time.monotonic() - t_start:.0f} s)")
+    return 0
+
+
+def _naive() -> Any:
+    from yieldpred_ros.core.intention import NaivePredictor
+
+    return NaivePredictor()
+
+
+def _trajectory_block(scores: dict[str, Any]) -> dict[str, Any]:
+    """The paper-style block from recorded-prediction scores (episode vehicles first)."""
+    ep = scores["episodes"]
+    return {
+        "ade_m": ep["ade_m"],
+        "cv_ade_m": ep["cv_ade_m"],
+        "fde_m": ep["fde_m"],
+        "cv_fde_m": ep["cv_fde_m"],
+        "n_predictions": ep["n_predictions"],
+        "n_fallback": ep.get("n_fallback", 0),
+        "all_vehicles": scores["all_vehicles"],
+    }
+
+
+def _trajectory_figures(ds: Any, predictions: list[Any], plots: Path) -> list[str]:
+    """Figure-5 style: distance to the stop bar and speed vs time, actual and every prediction,
+    for one pass and one stop episode vehicle of the replay."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from yieldpred_ros.evaluation.recorded import most_likely
+
+    by_vehicle: dict[int, list[Any]] = {}
+    for (vid, _), p in most_likely(predictions).items():
+        by_vehicle.setdefault(vid, []).append(p)
+    paths: list[str] = []
+    for label in ("PASS", "STOP"):
+        cands = [
+            e for e in ds.episodes if e.label.name == label and len(by_vehicle.get(e.vehicle_id, [])) >= 4
+        ]
+        if not cands:
+            continue
+        ep = max(cands, key=lambda e: len(by_vehicle[e.vehicle_id]))
+        tr = ep.track
+        t0 = ep.yellow_start_s
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+        mask = (tr.t >= t0 - 2) & (tr.t <= t0 + 12)
+        ax1.plot(tr.t[mask] - t0, tr.f("distance_to_stop_bar_m")[mask], "kx-", ms=3, lw=1, label="actual")
+        ax2.plot(tr.t[mask] - t0, tr.f("speed_mps")[mask], "kx-", ms=3, lw=1, label="actual")
+        for k, p in enumerate(sorted(by_vehicle[ep.vehicle_id], key=lambda q: q.stamp_s)):
+            if not t0 - 2 <= p.stamp_s <= t0 + 12:
+                continue
+            ts = p.stamp_s + p.t_s - t0
+            lab = "predicted (every 0.5 s)" if k == 0 else None
+            ax1.plot(ts, p.distance_to_stop_bar_m, "r-", lw=1, alpha=0.8, label=lab)
+            ax2.plot(ts, p.speed_mps, "r-", lw=1, alpha=0.8, label=lab)
+        ax1.axhline(0.0, color="grey", lw=0.8, ls="--")
+        ax1.set_ylabel("distance to stop bar [m]")
+        ax2.set_ylabel("speed [m/s]")
+        ax2.set_xlabel("time since yellow onset [s]")
+        ax1.set_title(f"{label.lower()} case: vehicle {ep.vehicle_id}, live trajectory node, 3 s horizon")
+        ax1.legend(loc="best")
+        fig.tight_layout()
+        path = plots / f"live_trajectory_{label.lower()}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(str(path))
+    return paths
