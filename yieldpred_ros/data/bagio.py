@@ -62,7 +62,7 @@ class QosSpec:
 
 
 #: Tracked objects: a 10 Hz stream; reliable so a replay feeds every frame to the nodes.
-QOS_TRACKED_OBJECTS = QosSpec("reliable", "volatile", "keep_last", 10)
+QOS_TRACKED_OBJECTS = QosSpec("reliable", "volatile", "keep_last", 100)
 #: SPaT: latched, the latest state is what matters.
 QOS_SPAT = QosSpec("reliable", "transient_local", "keep_last", 1)
 #: Map: published once, latched.

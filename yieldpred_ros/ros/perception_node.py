@@ -26,7 +26,7 @@ from yieldpred_ros import conversions
 from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig, reason_category
 from yieldpred_ros.core.errors import YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
-from yieldpred_ros.core.types import SpatSnapshot
+from yieldpred_ros.core.spat_history import SpatHistory
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
 from yieldpred_ros.ros.input_guard import GuardConfig, InputGuard
@@ -110,7 +110,7 @@ class PerceptionInputNode(Node):
         self._params = ParamGuard(self, SPECS, values, check=_check, apply=self._apply)
         self._config = association_config(values)
         self._associator: ApproachAssociator | None = None
-        self._spat: dict[int, SpatSnapshot] = {}
+        self._spat = SpatHistory()
         if values["map_file"]:
             self._set_map(load_map_file(str(values["map_file"])), source=str(values["map_file"]))
         else:
@@ -189,7 +189,7 @@ class PerceptionInputNode(Node):
         for f in findings:
             self._diag.issue(f.category, f.detail, level=f.level)
         if use:
-            self._spat[snap.intersection_id] = snap
+            self._spat.add(snap)
 
     @diag.guarded
     def _on_tracked(self, msg: Any) -> None:
@@ -211,7 +211,7 @@ class PerceptionInputNode(Node):
             self._diag.issue("no map", "tracked objects dropped until the intersection map arrives")
             return
         frame = verdict.frame
-        assoc = self._associator.associate(frame, self._spat)
+        assoc = self._associator.associate(frame, self._spat.at(frame.stamp_s))
         out = conversions.approach_states_to_msg(
             frame.stamp_s,
             assoc.states,

@@ -2,24 +2,28 @@
 
 | topic (relative)                 | reliability | durability      | history      | note |
 | -------------------------------- | ----------- | --------------- | ------------ | ---- |
-| `tracked_objects` (in)           | reliable    | volatile        | keep last 10 | (1)  |
-| `spat` (in)                      | reliable    | transient local | keep last 10 | (2)  |
+| `tracked_objects` (in)           | reliable    | volatile        | keep last 100| (1)  |
+| `spat` (in)                      | reliable    | transient local | keep last 100| (2)  |
 | `intersection_map` (in)          | reliable    | transient local | keep last 1  | (3)  |
-| `approach_states`                | reliable    | volatile        | keep last 10 | (4)  |
-| `intentions`                     | reliable    | volatile        | keep last 10 | (5)  |
-| `predicted_trajectories`         | reliable    | volatile        | keep last 5  | (5)  |
+| `approach_states`                | reliable    | volatile        | keep last 100| (4)  |
+| `intentions`                     | reliable    | volatile        | keep last 100| (5)  |
+| `predicted_trajectories`         | reliable    | volatile        | keep last 20 | (5)  |
 | `predicted_trajectories/markers` | reliable    | volatile        | keep last 1  | (6)  |
 | `/diagnostics`                   | reliable    | volatile        | keep last 10 | (7)  |
 | `/clock` (replay)                | reliable    | volatile        | keep last 1  | (8)  |
 
 1. 10 Hz perception output. Reliable so a replay feeds every frame (results must match the
-   offline evaluation); 10 deep = 1 s of slack for a slow cycle. A reliable subscription does
+   offline evaluation); 100 deep = 10 s of slack: the three nodes of `yieldpred run` share one
+   Python interpreter lock, and a long trajectory cycle must delay frames, not drop them
+   (measured: at depth 10 a 1.1 s cycle lost ~25 % of a replay's frames). A reliable subscription does
    not match a best-effort publisher: set `input_best_effort: true` for trackers publishing
    `qos_profile_sensor_data` (the node reports an incompatible-QoS event on /diagnostics).
-2. Latched, so a node started mid-cycle knows the phase at once. Depth 10, not 1: several
-   intersections share the topic and a late joiner needs the last SPaT of *each*.
+2. Latched, so a node started mid-cycle knows the phase at once. Deep, not 1: several
+   intersections share the topic, a late joiner needs the last SPaT of *each*, and the
+   perception node picks, per frame, the snapshot stamped at or before it
+   (`core/spat_history.py`), so snapshots queued behind a slow cycle must not be dropped.
 3. Latched, published once.
-4. Consumed by the intention and trajectory nodes every frame.
+4. Consumed by the intention and trajectory nodes every frame; deep for the same reason as (1).
 5. CAVs act on these: no silent loss. A reliable publisher also serves best-effort
    subscribers, so every output works for either kind of consumer.
 6. Visualisation only: newest wins.
@@ -51,13 +55,13 @@ def _profile(depth: int, *, latched: bool = False, best_effort: bool = False) ->
     )
 
 
-TRACKED_OBJECTS_QOS = _profile(10)
-TRACKED_OBJECTS_BEST_EFFORT_QOS = _profile(10, best_effort=True)
-SPAT_QOS = _profile(10, latched=True)
+TRACKED_OBJECTS_QOS = _profile(100)
+TRACKED_OBJECTS_BEST_EFFORT_QOS = _profile(100, best_effort=True)
+SPAT_QOS = _profile(100, latched=True)
 MAP_QOS = _profile(1, latched=True)
-APPROACH_STATES_QOS = _profile(10)
-INTENTIONS_QOS = _profile(10)
-TRAJECTORIES_QOS = _profile(5)
+APPROACH_STATES_QOS = _profile(100)
+INTENTIONS_QOS = _profile(100)
+TRAJECTORIES_QOS = _profile(20)
 MARKERS_QOS = _profile(1)
 DIAGNOSTICS_QOS = _profile(10)
 CLOCK_QOS = _profile(1)
