@@ -161,3 +161,34 @@ def test_traj_bad_solver_name_raises() -> None:
 
     with pytest.raises(ConfigError, match=r"SolverSettings\.method"):
         TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="snopt")))
+
+
+def test_traj_condensed_matches_multiple_shooting_sqp(fast: TrajectoryOptimizer) -> None:
+    # the condensed fast path and sqpmethod on the uncondensed NLPs: same optimum, and the
+    # warm starts are interchangeable (same multiplier layout)
+    ms = TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="sqpmethod")))
+    assert fast.config.solver.method == "condensed"
+    rng = np.random.default_rng(11)
+    for k in range(6):
+        inp = _random_case(rng, k)
+        a, b = fast.solve(inp), ms.solve(inp)
+        assert a.success and b.success, (k, a.status, b.status)
+        assert abs(a.objective - b.objective) <= 1e-4 * max(abs(b.objective), 1e-6), k
+        c = fast.solve(dataclasses.replace(inp, x0=inp.x0 + 0.1), b.warm)
+        assert c.success, c.status
+
+
+def test_traj_numpy_features_match_casadi() -> None:
+    from yieldpred_ros.core.trajectory.features import FeatureConfig, FeatureEvaluator
+
+    ev = FeatureEvaluator(30, FeatureConfig())
+    rng = np.random.default_rng(5)
+    for k in range(5):
+        x = -30.0 + np.cumsum(rng.uniform(0, 1.5, 30))
+        v, a, psi = rng.uniform(0, 15, 30), rng.uniform(-4, 2, 30), rng.uniform(-0.1, 0.1, 30)
+        lead = None if k == 0 else x + rng.uniform(-1.0, 20.0, 30)
+        mask = (np.arange(30) < 5 * k).astype(float)
+        got = ev(x, v, a, psi, lead, 15.6, -2.0, mask)
+        lead_v = np.full(30, 1e4) if lead is None else lead
+        ref = np.asarray(ev.function(x, v, a, psi, lead_v, float(lead is not None), 15.6, -2.0, mask)).ravel()
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)

@@ -110,12 +110,13 @@ def build_feature_function(n: int, cfg: FeatureConfig) -> ca.Function:
 
 
 class FeatureEvaluator:
-    """Numeric features of a given trajectory (demonstrations, baselines); built once."""
+    """Numeric features of a given trajectory (demonstrations, baselines), in numpy
+    (:func:`feature_values`; the CasADi ``function`` is kept for symbolic use and checks)."""
 
     def __init__(self, n: int, cfg: FeatureConfig | None = None) -> None:
         self.n = n
         self.cfg = cfg or FeatureConfig()
-        self._fn = build_feature_function(n, self.cfg)
+        self.function = build_feature_function(n, self.cfg)
 
     def __call__(
         self,
@@ -130,5 +131,52 @@ class FeatureEvaluator:
     ) -> FloatArray:
         has = 0.0 if lead_rear is None else 1.0
         lead = np.full(self.n, NO_LEADER_REAR_M) if lead_rear is None else lead_rear
-        out = self._fn(x, v, a, psi, lead, has, v_lim, x_queue, stop_mask)
-        return np.asarray(out, dtype=np.float64).reshape(-1)
+        return feature_values(
+            np.asarray(x, dtype=np.float64),
+            np.asarray(v, dtype=np.float64),
+            np.asarray(a, dtype=np.float64),
+            np.asarray(psi, dtype=np.float64),
+            np.asarray(lead, dtype=np.float64),
+            has,
+            v_lim,
+            x_queue,
+            np.asarray(stop_mask, dtype=np.float64),
+            self.cfg,
+        )
+
+
+def _smax_np(a: FloatArray, b: float, eps: float) -> FloatArray:
+    out: FloatArray = 0.5 * (a + b + np.sqrt((a - b) ** 2 + eps * eps))
+    return out
+
+
+def feature_values(
+    x: FloatArray,
+    v: FloatArray,
+    a: FloatArray,
+    psi: FloatArray,
+    lead_rear: FloatArray,
+    has_leader: float,
+    v_lim: float,
+    x_queue: float,
+    stop_mask: FloatArray,
+    cfg: FeatureConfig,
+) -> FloatArray:
+    """The six features in numpy, the same formulas as :func:`feature_residuals` (a test checks
+    them against the CasADi function); ~10x cheaper to call from Python than the Function."""
+    n = x.shape[0]
+    w = _smax_np(v, cfg.v_min_mps, cfg.v_blend_mps)
+    d_eff = _smax_np(lead_rear - x, 0.0, cfg.gap_smoothing_m)
+    f3 = has_leader * has_leader * float(np.sum(w * w / (d_eff * d_eff + cfg.headway_floor_m**2)))
+    k = max(float(np.sum(stop_mask)), 1.0)
+    out: FloatArray = np.array(
+        [
+            float(np.sum((v - v_lim) ** 2)) / n,
+            float(np.sum(a * a)) / n,
+            f3 / n,
+            float(np.sum(psi * psi)) / n,
+            float(np.sum((a * np.sin(psi)) ** 2)) / n,
+            float(np.sum((stop_mask * (x - x_queue)) ** 2)) / k,
+        ]
+    )
+    return out

@@ -38,18 +38,24 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from yieldpred_ros.core.errors import ConfigError
+from yieldpred_ros.core.trajectory.condensed import (
+    DenseQp,
+    gauss_newton,
+    headway_residual,
+    single_threaded_blas,
+)
 from yieldpred_ros.core.trajectory.features import (
     NO_LEADER_REAR_M,
     FeatureConfig,
-    build_feature_function,
     feature_residuals,
+    feature_values,
 )
 from yieldpred_ros.core.types import FloatArray
 
@@ -61,16 +67,24 @@ NO_CAP_M = 1.0e4
 class SolverSettings:
     """Solver choice and its settings; ``to_options`` is the only place that makes options."""
 
-    method: str = "sqpmethod"
-    """``sqpmethod`` (fast path, with ``qpsol``) or ``ipopt`` (reference)."""
+    method: str = "condensed"
+    """``condensed`` (fast path: the sub-problems condensed to the controls, Gauss-Newton SQP
+    in numpy, see ``condensed.py``), ``sqpmethod`` (the multiple-shooting NLPs with ``qpsol``)
+    or ``ipopt`` (reference, on the multiple-shooting NLPs)."""
     qpsol: str = "qrqp"
     """QP solver inside sqpmethod."""
+    dense_qpsol: str = "daqp"
+    """CasADi conic plugin of the condensed path, for QPs its active-set guess does not solve."""
+    fallback_nlp: bool = True
+    """condensed: on failure, retry with ``sqpmethod`` on the multiple-shooting NLPs (warm
+    started from the condensed iterate) before reporting a failure."""
     max_iter: int = 20
     """Iteration limit; reaching it is reported as a failure (-> fallback). With a shifted warm
     start the median is 1-2 Gauss-Newton iterations; 20 bounds the rare hard case."""
     tol: float = 1e-6
     """Primal and dual stopping tolerance (1e-6 reaches IPOPT's objective to ~1e-5 relative,
-    median; 1e-8 only costs iterations)."""
+    median; 1e-8 only costs iterations). Condensed: largest Gauss-Newton step, relative to
+    ``1 + max |z|``."""
     max_cpu_time_s: float = 0.05
     """IPOPT wall-time limit per solve [s] (sqpmethod is bounded by max_iter)."""
     gauss_newton: bool = True
@@ -82,7 +96,8 @@ class SolverSettings:
     one bench cycle) at points that were in fact optimal."""
 
     def to_options(self) -> dict[str, Any]:
-        if self.method == "sqpmethod":
+        """Options of the multiple-shooting NLP solver (condensed: of its sqpmethod fallback)."""
+        if self.method in ("sqpmethod", "condensed"):
             return {
                 "qpsol": self.qpsol,
                 "qpsol_options": {
@@ -311,7 +326,31 @@ class TrajectoryOptimizer:
         self.config = cfg = config or OptimizerConfig()
         n, tau = cfg.horizon_steps, cfg.dt_s
         self.n = n
-        self._features = build_feature_function(n, cfg.features)
+        if cfg.solver.method not in ("condensed", "sqpmethod", "ipopt"):
+            raise ConfigError(
+                f"SolverSettings.method: {cfg.solver.method!r} is not 'condensed', 'sqpmethod' or 'ipopt'"
+            )
+        # condensed matrices (see condensed.py): a = a0 + Ma j, v = bv + Mv j, psi = psi0 + Ml w
+        tri = np.tril(np.ones((n, n)))
+        shift = np.eye(n, k=-1)
+        self._Ma = tau * tri
+        self._Mv = tau * tri @ (shift @ self._Ma)
+        self._ShMv = shift @ self._Mv
+        self._MvtMv = self._Mv.T @ self._Mv
+        self._k = np.arange(1, n + 1, dtype=np.float64)
+        self._Ml = tau * tri
+        self._MltMl = self._Ml.T @ self._Ml
+        self._Ml_sum = self._Ml.sum(axis=0)
+        self._eye = np.eye(n)
+        self.qp = DenseQp(cfg.solver.dense_qpsol)
+        self._nlp_built = False
+        if cfg.solver.method != "condensed":
+            self._build_nlps(cfg.solver)
+
+    def _build_nlps(self, settings: SolverSettings) -> None:
+        """The two multiple-shooting NLPs (sqpmethod / IPOPT, and the condensed path's fallback)."""
+        cfg, n, tau = self.config, self.n, self.config.dt_s
+        self._nlp_built = True
 
         # --- longitudinal -------------------------------------------------------------
         W = ca.SX.sym("w_lon", self.LON_W * n)
@@ -338,7 +377,7 @@ class TrajectoryOptimizer:
             math.sqrt(cfg.jerk_regulariser / n) * jerk,
             math.sqrt(cfg.cap_penalty / n) * S,
         )
-        self._lon = _Nlp("lon", W, P, R, cfg.cap_penalty * ca.sum1(S) / n, ca.vec(dyn), cfg.solver)
+        self._lon = _Nlp("lon", W, P, R, cfg.cap_penalty * ca.sum1(S) / n, ca.vec(dyn), settings)
         inf = np.inf
         lo = [-cfg.jerk_max_mps3, -inf, 0.0, cfg.a_min_mps2, 0.0]
         hi = [cfg.jerk_max_mps3, inf, inf, cfg.a_max_mps2, inf]
@@ -363,7 +402,7 @@ class TrajectoryOptimizer:
             math.sqrt(cfg.omega_regulariser / n) * omega,
         )
         gl = PSI - ca.vertcat(psi0, PSI[:-1]) - tau * omega
-        self._lat = _Nlp("lat", Wl, Pl, Rl, ca.SX(0), gl, cfg.solver)
+        self._lat = _Nlp("lat", Wl, Pl, Rl, ca.SX(0), gl, settings)
         self._lbx_lat = np.tile([-cfg.omega_max_radps, -cfg.psi_max_rad], n)
         self._ubx_lat = np.tile([cfg.omega_max_radps, cfg.psi_max_rad], n)
         self._lbg_lat = np.zeros(n)
@@ -403,12 +442,18 @@ class TrajectoryOptimizer:
         n, cfg = self.n, self.config
         has, lead = self._lead(inp)
         mask, _ = self._mask_cap(inp)
-        f = np.asarray(
-            self._features(
-                traj["x"], traj["v"], traj["a"], traj["psi"], lead, has, inp.v_lim, inp.x_queue, mask
-            ),
-            dtype=np.float64,
-        ).reshape(-1)
+        f = feature_values(
+            traj["x"],
+            traj["v"],
+            traj["a"],
+            traj["psi"],
+            lead,
+            has,
+            inp.v_lim,
+            inp.x_queue,
+            mask,
+            cfg.features,
+        )
         zero = np.zeros(n)
         slack = traj.get("slack", zero)
         reg = (
@@ -421,6 +466,33 @@ class TrajectoryOptimizer:
     # -- solve -----------------------------------------------------------------------------
     def solve(self, inp: ProblemInput, warm: WarmStart | None = None) -> Solution:
         """Solve one instance; never raises for numerical trouble (``success`` says it)."""
+        if self.config.solver.method != "condensed":
+            return self._solve_nlp(inp, warm)
+        t0 = time.perf_counter()
+        sol: Solution | None = None
+        try:
+            with single_threaded_blas():
+                sol = self._solve_condensed(inp, warm)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            status = f"condensed: {exc}"
+        else:
+            status = sol.status
+        if (sol is None or not sol.success) and self.config.solver.fallback_nlp:
+            values = (inp.x0, inp.y0, inp.v0, inp.a0, inp.psi0, inp.v_lim)
+            if all(math.isfinite(x) for x in values):
+                if not self._nlp_built:
+                    self._build_nlps(replace(self.config.solver, method="sqpmethod"))
+                retry = self._solve_nlp(inp, sol.warm if sol is not None else warm)
+                sol = retry if retry.success or sol is None else sol
+                status = sol.status if sol.success else f"{status}; sqpmethod: {retry.status}"
+        if sol is None:
+            return self._failed(inp, status, time.perf_counter() - t0)
+        return replace(
+            sol, status=status if not sol.success else sol.status, solve_time_s=time.perf_counter() - t0
+        )
+
+    def _solve_nlp(self, inp: ProblemInput, warm: WarmStart | None = None) -> Solution:
+        """The multiple-shooting NLPs with the configured nlpsol (sqpmethod or IPOPT)."""
         cfg, n, tau = self.config, self.n, self.config.dt_s
         t0 = time.perf_counter()
         v0, a0, psi0 = self._initial(inp)
@@ -504,3 +576,223 @@ class TrajectoryOptimizer:
         x = x0 + np.cumsum(tau * v_prev * np.cos(psi_prev))
         jerk = (a - a_prev) / tau
         return np.column_stack([jerk, x, v, a, np.zeros(n)]).reshape(-1)
+
+    # -- condensed fast path -----------------------------------------------------------------
+    def _failed(self, inp: ProblemInput, status: str, dt: float) -> Solution:
+        n = self.n
+        nan = np.full(n, math.nan)
+        z5, z2 = np.zeros(self.LON_W * n), np.zeros(self.LAT_W * n)
+        warm = WarmStart((z5, np.zeros(self.LON_G * n), z5.copy()), (z2, np.zeros(n), z2.copy()))
+        return Solution(
+            nan,
+            nan.copy(),
+            nan.copy(),
+            nan.copy(),
+            nan.copy(),
+            np.full(6, math.nan),
+            math.nan,
+            False,
+            status,
+            0,
+            dt,
+            warm,
+        )
+
+    def _solve_condensed(self, inp: ProblemInput, warm: WarmStart | None) -> Solution:
+        """Both sub-problems condensed to their controls (``condensed.py``)."""
+        cfg, n, tau = self.config, self.n, self.config.dt_s
+        st_cfg = cfg.solver
+        t0 = time.perf_counter()
+        vals = (inp.x0, inp.y0, inp.v0, inp.a0, inp.psi0, inp.v_lim)
+        if not all(math.isfinite(x) for x in vals):
+            return self._failed(inp, "non-finite input", time.perf_counter() - t0)
+        v0, a0, psi0 = self._initial(inp)
+        w = np.maximum(np.asarray(inp.weights, dtype=np.float64), 0.0)
+        lon_w = warm.lon if warm is not None and warm.lon[0].shape == (self.LON_W * n,) else None
+        lat_w = warm.lat if warm is not None and warm.lat[0].shape == (self.LAT_W * n,) else None
+
+        # 1. lateral: psi = psi0 + Ml omega; f5's a sin(psi) is the only nonlinear residual
+        if lon_w is not None:
+            a_fix = lon_w[0].reshape(n, self.LON_W)[:, 3].copy()
+        else:
+            a_fix = _released_accel(a0, n, cfg)
+        Ml = self._Ml
+        c4, c5, cw = w[3] / n, w[4] / n, cfg.omega_regulariser / n
+        Ql = c4 * self._MltMl + cw * self._eye
+        ql = c4 * psi0 * self._Ml_sum
+        s5 = math.sqrt(c5)
+
+        def lat_nl(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+            psi_ = psi0 + Ml @ z
+            return s5 * a_fix * np.sin(psi_), (s5 * a_fix * np.cos(psi_))[:, None] * Ml
+
+        def lat_obj(z: FloatArray) -> float:
+            psi_ = psi0 + Ml @ z
+            return float(c4 * psi_ @ psi_ + c5 * np.sum((a_fix * np.sin(psi_)) ** 2) + cw * z @ z)
+
+        has_lat_nl = c5 > 0.0 and bool(np.any(a_fix != 0.0))
+        lam_x0: FloatArray | None = None
+        lam_a0: FloatArray | None = None
+        if lat_w is not None:
+            lw = lat_w[0].reshape(n, self.LAT_W)
+            om0 = lw[:, 0].copy()
+            llx = lat_w[2].reshape(n, self.LAT_W)
+            lam_x0, lam_a0 = llx[:, 0].copy(), llx[:, 1].copy()
+        else:
+            om0 = np.zeros(n)
+        pm, om = cfg.psi_max_rad, cfg.omega_max_radps
+        lat = gauss_newton(
+            self.qp,
+            Ql,
+            ql,
+            np.zeros(n),
+            lat_nl if has_lat_nl else None,
+            lat_obj,
+            Ml,
+            np.full(n, -pm - psi0),
+            np.full(n, pm - psi0),
+            np.full(n, -om),
+            np.full(n, om),
+            om0,
+            lam_x0,
+            lam_a0,
+            st_cfg.max_iter,
+            st_cfg.tol,
+        )
+        omega = lat.z
+        psi = psi0 + Ml @ omega
+
+        # 2. longitudinal: z = (jerk, slack of the capped points)
+        psi_prev = np.concatenate([[psi0], psi[:-1]])
+        c = np.cos(psi_prev)
+        has, lead = self._lead(inp)
+        mask, cap = self._mask_cap(inp)
+        idx = np.flatnonzero(cap < NO_CAP_M)
+        K = len(idx)
+        nz = n + K
+        Ma, Mv = self._Ma, self._Mv
+        Mx = tau * np.cumsum(c[:, None] * self._ShMv, axis=0)
+        ba = np.full(n, a0)
+        bv = v0 + tau * a0 * self._k
+        bvp = np.concatenate([[v0], bv[:-1]])
+        bx = inp.x0 + tau * np.cumsum(c * bvp)
+        c1 = w[0] / n
+        ca_ = (w[1] + w[4] * np.sin(psi) ** 2) / n
+        c6 = w[5] * mask / max(float(np.sum(mask)), 1.0)
+        cj, cs = cfg.jerk_regulariser / n, cfg.cap_penalty / n
+        Q = np.zeros((nz, nz))
+        Q[:n, :n] = c1 * self._MvtMv + Ma.T @ (ca_[:, None] * Ma) + Mx.T @ (c6[:, None] * Mx) + cj * self._eye
+        q = np.zeros(nz)
+        q[:n] = c1 * (Mv.T @ (bv - inp.v_lim)) + Ma.T @ (ca_ * ba) + Mx.T @ (c6 * (bx - inp.x_queue))
+        lin = np.zeros(nz)
+        if K:
+            Q[n:, n:] = cs * np.eye(K)
+            lin[n:] = cs
+        s3 = math.sqrt(w[2] / n) * has
+        fcfg = cfg.features
+
+        def lon_nl(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+            j = z[:n]
+            phi, dv, dx = headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
+            J = np.zeros((n, nz))
+            J[:, :n] = s3 * (dv[:, None] * Mv + dx[:, None] * Mx)
+            return s3 * phi, J
+
+        def lon_obj(z: FloatArray) -> float:
+            val = float(z @ (Q @ z) + 2.0 * q @ z + lin @ z)
+            if s3 > 0.0:
+                j = z[:n]
+                phi = headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)[0]
+                val += s3 * s3 * float(phi @ phi)
+            return val
+
+        A = np.zeros((2 * n + K, nz))
+        A[:n, :n] = Mv
+        A[n : 2 * n, :n] = Ma
+        inf = 1e20
+        lba = np.concatenate([-bv, cfg.a_min_mps2 - ba, np.full(K, -inf)])
+        uba = np.concatenate([np.full(n, inf), cfg.a_max_mps2 - ba, cap[idx] - bx[idx]])
+        if K:
+            A[2 * n :, :n] = Mx[idx]
+            A[2 * n :, n:] = -np.eye(K)
+        jm = cfg.jerk_max_mps3
+        lbx = np.concatenate([np.full(n, -jm), np.zeros(K)])
+        ubx = np.concatenate([np.full(n, jm), np.full(K, inf)])
+        if lon_w is not None:
+            j0 = lon_w[0].reshape(n, self.LON_W)[:, 0].copy()
+            lx = lon_w[2].reshape(n, self.LON_W)
+            lg = lon_w[1].reshape(n, self.LON_G)
+            lam_x0_lon: FloatArray | None = np.concatenate([lx[:, 0], lx[idx, 4]])
+            lam_a0_lon: FloatArray | None = np.concatenate([lx[:, 2], lx[:, 3], lg[idx, 3]])
+        else:
+            a_rel = _released_accel(a0, n, cfg)
+            j0 = (a_rel - np.concatenate([[a0], a_rel[:-1]])) / tau
+            lam_x0_lon = lam_a0_lon = None
+        z0 = np.concatenate([j0, np.maximum(bx[idx] + Mx[idx] @ j0 - cap[idx], 0.0)])
+        lon = gauss_newton(
+            self.qp,
+            Q,
+            q,
+            lin,
+            lon_nl if s3 > 0.0 else None,
+            lon_obj,
+            A,
+            lba,
+            uba,
+            lbx,
+            ubx,
+            z0,
+            lam_x0_lon,
+            lam_a0_lon,
+            st_cfg.max_iter,
+            st_cfg.tol,
+        )
+        jerk = lon.z[:n]
+        slack = np.zeros(n)
+        slack[idx] = lon.z[n:]
+        a = ba + Ma @ jerk
+        v = bv + Mv @ jerk
+        x = bx + Mx @ jerk
+        v_prev = np.concatenate([[v0], v[:-1]])
+        y = inp.y0 + np.cumsum(tau * v_prev * np.sin(psi_prev))
+        dt = time.perf_counter() - t0
+        traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
+        obj, f = self.full_cost(traj, inp)
+        # warm start in the multiple-shooting layout (interchangeable with _solve_nlp's)
+        lam_x_lon = np.zeros((n, self.LON_W))
+        lam_x_lon[:, 0] = lon.lam_x[:n]
+        lam_x_lon[:, 2] = lon.lam_a[:n]
+        lam_x_lon[:, 3] = lon.lam_a[n : 2 * n]
+        lam_x_lon[idx, 4] = lon.lam_x[n:]
+        lam_g_lon = np.zeros((n, self.LON_G))
+        lam_g_lon[idx, 3] = lon.lam_a[2 * n :]
+        warm_out = WarmStart(
+            (
+                np.column_stack([jerk, x, v, a, slack]).reshape(-1),
+                lam_g_lon.reshape(-1),
+                lam_x_lon.reshape(-1),
+            ),
+            (
+                np.column_stack([omega, psi]).reshape(-1),
+                np.zeros(n),
+                np.column_stack([lat.lam_x, lat.lam_a]).reshape(-1),
+            ),
+        )
+        success = lat.ok and lon.ok
+        status = "ok" if success else (lon.status if not lon.ok else "lateral: " + lat.status)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(psi)) and math.isfinite(obj)):
+            success, status = False, "non-finite solution"
+        return Solution(
+            x=x,
+            y=y,
+            v=v,
+            a=a,
+            psi=psi,
+            features=f,
+            objective=obj,
+            success=success,
+            status=status,
+            iterations=lat.iterations + lon.iterations,
+            solve_time_s=dt,
+            warm=warm_out,
+        )
