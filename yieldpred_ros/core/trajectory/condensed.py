@@ -122,46 +122,52 @@ class DenseQp:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, bool]:
         """KKT solve for one active set; returns z, lam_x, lam_a, corrected sets, optimal?"""
         nz = H.shape[0]
-        # variables at an active bound are fixed: only the free ones and the active rows enter
-        # the KKT system (keeps it ~N x N, where small dense LAPACK calls are cheap)
         ix, ia = np.flatnonzero(act_x), np.flatnonzero(act_a)
-        fr = np.flatnonzero(act_x == 0)
-        z = np.where(act_x > 0, ubx, np.where(act_x < 0, lbx, 0.0))
-        zb = z[ix]
-        Cf = A[np.ix_(ia, fr)]
-        rhs_g = -g[fr] - H[np.ix_(fr, ix)] @ zb
-        d = np.where(act_a[ia] > 0, uba[ia], lba[ia]) - A[np.ix_(ia, ix)] @ zb
-        m, nf = len(ia), len(fr)
-        if m:
-            K = np.zeros((nf + m, nf + m))
-            K[:nf, :nf] = H[np.ix_(fr, fr)]
-            K[:nf, nf:] = Cf.T
-            K[nf:, :nf] = Cf
-            sol = np.linalg.solve(K, np.concatenate([rhs_g, d]))
-            z[fr], mu = sol[:nf], sol[nf:]
-        else:
-            z[fr], mu = np.linalg.solve(H[np.ix_(fr, fr)], rhs_g), np.zeros(0)
         lam_x, lam_a = np.zeros(nz), np.zeros(len(lba))
-        lam_a[ia] = mu
-        # stationarity H z + g + lam_x + A' lam_a = 0 gives the fixed variables' multipliers
-        lam_x[ix] = -(H[ix] @ z + g[ix] + A[:, ix].T @ lam_a)
+        z: FloatArray
+        if not len(ix) and not len(ia):
+            z = np.asarray(np.linalg.solve(H, -g), dtype=np.float64)
+        else:
+            # variables at an active bound are fixed: only the free ones and the active rows
+            # enter the KKT system (keeps it ~N x N, where small dense LAPACK calls are cheap)
+            fr = np.flatnonzero(act_x == 0)
+            z = np.asarray(np.where(act_x > 0, ubx, np.where(act_x < 0, lbx, 0.0)), dtype=np.float64)
+            zb = z[ix]
+            Hf = H[fr]
+            rhs_g = -g[fr] - Hf[:, ix] @ zb
+            m, nf = len(ia), len(fr)
+            if m:
+                Aa = A[ia]
+                Cf = Aa[:, fr]
+                d = np.where(act_a[ia] > 0, uba[ia], lba[ia]) - Aa[:, ix] @ zb
+                K = np.zeros((nf + m, nf + m))
+                K[:nf, :nf] = Hf[:, fr]
+                K[:nf, nf:] = Cf.T
+                K[nf:, :nf] = Cf
+                sol = np.linalg.solve(K, np.concatenate([rhs_g, d]))
+                z[fr] = sol[:nf]
+                lam_a[ia] = sol[nf:]
+                # stationarity H z + g + lam_x + A' lam_a = 0: the fixed variables' multipliers
+                lam_x[ix] = -(H[ix] @ z + g[ix] + Aa[:, ix].T @ lam_a[ia])
+            else:
+                z[fr] = np.linalg.solve(Hf[:, fr], rhs_g)
+                lam_x[ix] = -(H[ix] @ z + g[ix])
         tol = self.tol
         Az = A @ z
-        new_x, new_a = act_x.copy(), act_a.copy()
-        # primal: add every violated constraint
-        new_x[(z < lbx - tol) & (act_x == 0)] = -1
-        new_x[(z > ubx + tol) & (act_x == 0)] = 1
-        new_a[(Az < lba - tol) & (act_a == 0)] = -1
-        new_a[(Az > uba + tol) & (act_a == 0)] = 1
-        primal_ok = bool(np.array_equal(new_x, act_x) and np.array_equal(new_a, act_a))
-        # dual: drop active constraints whose multiplier has the wrong sign
+        free_x, free_a = act_x == 0, act_a == 0
+        lo_x, hi_x = free_x & (z < lbx - tol), free_x & (z > ubx + tol)
+        lo_a, hi_a = free_a & (Az < lba - tol), free_a & (Az > uba + tol)
         dtol = tol * (1.0 + float(np.max(np.abs(g))))
         wrong_x = act_x * lam_x < -dtol
         wrong_a = act_a * lam_a < -dtol
-        new_x[wrong_x] = 0
-        new_a[wrong_a] = 0
-        ok = primal_ok and not (np.any(wrong_x) or np.any(wrong_a))
-        return z, lam_x, lam_a, new_x, new_a, ok
+        ok = not (lo_x.any() or hi_x.any() or lo_a.any() or hi_a.any() or wrong_x.any() or wrong_a.any())
+        if ok:
+            return z, lam_x, lam_a, act_x, act_a, True
+        # primal: add every violated constraint; dual: drop those with a wrong-sign multiplier
+        new_x, new_a = act_x.copy(), act_a.copy()
+        new_x[lo_x], new_x[hi_x], new_x[wrong_x] = -1, 1, 0
+        new_a[lo_a], new_a[hi_a], new_a[wrong_a] = -1, 1, 0
+        return z, lam_x, lam_a, new_x, new_a, False
 
     def solve(
         self,
@@ -176,13 +182,14 @@ class DenseQp:
         lam_a0: FloatArray | None = None,
     ) -> QpResult:
         nz, na = H.shape[0], A.shape[0]
-        act_x = np.zeros(nz) if lam_x0 is None else np.sign(lam_x0) * (np.abs(lam_x0) > _ACTIVE_LAM)
-        act_a = np.zeros(na) if lam_a0 is None else np.sign(lam_a0) * (np.abs(lam_a0) > _ACTIVE_LAM)
-        # a constraint cannot be active at an infinite bound
-        act_x[(act_x > 0) & (ubx >= _INF)] = 0
-        act_x[(act_x < 0) & (lbx <= -_INF)] = 0
-        act_a[(act_a > 0) & (uba >= _INF)] = 0
-        act_a[(act_a < 0) & (lba <= -_INF)] = 0
+        if lam_x0 is None or lam_a0 is None:
+            act_x, act_a = np.zeros(nz), np.zeros(na)
+        else:
+            # sign of the multiplier; never active at an infinite bound
+            act_x = np.where((lam_x0 > _ACTIVE_LAM) & (ubx < _INF), 1.0, 0.0)
+            act_x[(lam_x0 < -_ACTIVE_LAM) & (lbx > -_INF)] = -1.0
+            act_a = np.where((lam_a0 > _ACTIVE_LAM) & (uba < _INF), 1.0, 0.0)
+            act_a[(lam_a0 < -_ACTIVE_LAM) & (lba > -_INF)] = -1.0
         tried: list[tuple[bytes, bytes]] = []
         for _ in range(self.guess_rounds):
             key = (act_x.tobytes(), act_a.tobytes())
@@ -210,21 +217,46 @@ class DenseQp:
         return QpResult(z, lx, la, ok, str(st.get("return_status", "unknown")), False)
 
 
-def _smax(a: FloatArray, b: float, eps: float) -> tuple[FloatArray, FloatArray]:
-    """Soft maximum of the features and its derivative in ``a``."""
+def _smax(a: FloatArray, b: float, eps: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Soft maximum of the features and its first and second derivatives in ``a``."""
     r = np.sqrt((a - b) ** 2 + eps * eps)
-    return 0.5 * (a + b + r), 0.5 * (1.0 + (a - b) / r)
+    return 0.5 * (a + b + r), 0.5 * (1.0 + (a - b) / r), 0.5 * eps * eps / r**3
 
 
 def headway_residual(
     x: FloatArray, v: FloatArray, lead: FloatArray, cfg: FeatureConfig
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``phi = w(v) / sqrt(d(lead - x)^2 + c^2)`` (f3 = mean phi^2) and d phi/dv, d phi/dx."""
-    w, dw = _smax(v, cfg.v_min_mps, cfg.v_blend_mps)
-    d, dd = _smax(lead - x, 0.0, cfg.gap_smoothing_m)
-    den = np.sqrt(d * d + cfg.headway_floor_m**2)
-    phi = w / den
-    return phi, dw / den, w * d * dd / den**3
+    phi, pv, px, _ = headway_derivatives(x, v, lead, cfg, second=False)
+    return phi, pv, px
+
+
+def headway_derivatives(
+    x: FloatArray, v: FloatArray, lead: FloatArray, cfg: FeatureConfig, second: bool = True
+) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray] | None]:
+    """``phi``, its gradient (d/dv, d/dx) and, with ``second``, its Hessian (vv, vx, xx)."""
+    w, dw, ddw = _smax(v, cfg.v_min_mps, cfg.v_blend_mps)
+    d, dd, ddd = _smax(lead - x, 0.0, cfg.gap_smoothing_m)
+    den2 = d * d + cfg.headway_floor_m**2
+    e = 1.0 / np.sqrt(den2)
+    e3 = e / den2
+    ex = d * dd * e3  # dE/dx (the gap shrinks with x)
+    phi = w * e
+    hess = None
+    if second:
+        exx = -(dd * dd + d * ddd) * e3 + 3.0 * (d * dd) ** 2 * e3 / den2
+        hess = (ddw * e, dw * ex, w * exx)
+    return phi, dw * e, w * ex, hess
+
+
+def psd_2x2(a: FloatArray, b: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Nearest positive semidefinite ``[[a, b], [b, c]]`` (eigenvalues clipped at 0), vectorised."""
+    m, dlt = 0.5 * (a + c), np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    l1, l2 = np.maximum(m + dlt, 0.0), np.maximum(m - dlt, 0.0)
+    # unit eigenvector of l1: (cos t, sin t), t = atan2(2b, a - c) / 2
+    t = 0.5 * np.arctan2(2.0 * b, a - c)
+    cs, sn = np.cos(t), np.sin(t)
+    return l1 * cs * cs + l2 * sn * sn, (l1 - l2) * cs * sn, l1 * sn * sn + l2 * cs * cs
 
 
 @dataclass(frozen=True)
@@ -257,49 +289,56 @@ def gauss_newton(
 ) -> GnResult:
     """Gauss-Newton SQP of ``z'Qz + 2q'z + lin'z + ||r(z)||^2`` over linear constraints.
 
-    ``nonlinear(z) -> (r, J)`` or None when there is no nonlinear residual (one QP is then the
-    exact solution); ``objective(z)`` is the full cost, for the backtracking of steps that
-    increase it (every QP solution is feasible and the feasible set convex, so the segment
-    between two iterates is feasible too).
+    ``nonlinear(z) -> (r, J, C)`` or None when there is no nonlinear residual (one QP is then the
+    exact solution); ``C()`` gives the PSD curvature of ``||r||^2 / 2`` to use (None: Gauss-Newton's
+    ``J'J``; the longitudinal problem passes the exact one with its 2x2 blocks clipped to PSD,
+    which converges in a few iterations where Gauss-Newton crawls behind a close leader).
+    Steps that increase the cost are backtracked (every QP solution is feasible and the
+    feasible set convex, so the segment between two iterates is too). ``objective`` is unused
+    (the merit is ``z'Qz + 2q'z + lin'z + ||r||^2``, the cost up to a constant).
     """
     z = np.clip(z0, lbx, ubx)
     lx, la = lam_x0, lam_a0
-    f_old = math.inf
+    res = None if nonlinear is None else nonlinear(z)
+
+    def merit(zz: FloatArray, rr: FloatArray) -> float:
+        return float(zz @ (Q @ zz) + 2.0 * q @ zz + lin @ zz + rr @ rr)
+
+    f = math.inf if res is None else merit(z, res[0])
     have_qp = False  # lx, la are the multipliers of a QP solved at the current z
     for it in range(1, max_iter + 1):
-        res = None if nonlinear is None else nonlinear(z)
         if res is None:
             H, g = 2.0 * Q, 2.0 * q + lin
         else:
-            r, J = res
-            Jr = J.T @ r
+            r, J, curv = res
+            grad = 2.0 * (Q @ z + q + J.T @ r) + lin
             if have_qp and lx is not None and la is not None:
                 # KKT of the NLP at z with the last QP's multipliers (the constraints are
                 # linear and z feasible): converged without solving the confirming QP
-                grad = 2.0 * (Q @ z + q + Jr) + lin
                 du = grad + lx + A.T @ la
                 if float(np.max(np.abs(du))) <= tol * max(1.0, float(np.max(np.abs(grad)))):
                     return GnResult(z, lx, la, True, "ok", it - 1)
-            H = 2.0 * (Q + J.T @ J)
-            g = 2.0 * (q + Jr - J.T @ (J @ z)) + lin
+            H = 2.0 * (Q + (J.T @ J if curv is None else curv()))
+            g = grad - H @ z
         sol = qp.solve(H, g, A, lba, uba, lbx, ubx, lx, la)
         if not sol.ok:
             return GnResult(z, np.zeros_like(z), np.zeros(A.shape[0]), False, "QP: " + sol.status, it)
         lx, la = sol.lam_x, sol.lam_a
-        if res is None:
+        if nonlinear is None:
             return GnResult(sol.z, lx, la, True, "ok", it)
         step = sol.z - z
-        if not math.isfinite(f_old):
-            f_old = float(objective(z))
-        alpha, f_new = 1.0, float(objective(sol.z))
-        while f_new > f_old + 1e-12 * abs(f_old) and alpha > 1.0 / 32.0:
+        alpha, z_new = 1.0, sol.z
+        res_new = nonlinear(z_new)
+        f_new = merit(z_new, res_new[0])
+        while f_new > f + 1e-12 * abs(f) and alpha > 1.0 / 32.0:
             alpha *= 0.5
-            f_new = float(objective(z + alpha * step))
-        z = z + alpha * step
+            z_new = z + alpha * step
+            res_new = nonlinear(z_new)
+            f_new = merit(z_new, res_new[0])
+        z, res, f = z_new, res_new, f_new
         have_qp = alpha == 1.0
         if float(np.max(np.abs(step))) <= tol * (1.0 + float(np.max(np.abs(z)))):
             return GnResult(z, lx, la, True, "ok", it)
-        f_old = f_new
     lx = np.zeros_like(z) if lx is None else lx
     la = np.zeros(A.shape[0]) if la is None else la
     return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", max_iter)

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -48,7 +49,9 @@ from yieldpred_ros.core.errors import ConfigError
 from yieldpred_ros.core.trajectory.condensed import (
     DenseQp,
     gauss_newton,
+    headway_derivatives,
     headway_residual,
+    psd_2x2,
     single_threaded_blas,
 )
 from yieldpred_ros.core.trajectory.features import (
@@ -342,6 +345,7 @@ class TrajectoryOptimizer:
         self._MltMl = self._Ml.T @ self._Ml
         self._Ml_sum = self._Ml.sum(axis=0)
         self._eye = np.eye(n)
+        self._maxij = np.maximum.outer(np.arange(n), np.arange(n))
         self.qp = DenseQp(cfg.solver.dense_qpsol)
         self._nlp_built = False
         if cfg.solver.method != "condensed":
@@ -622,9 +626,9 @@ class TrajectoryOptimizer:
         ql = c4 * psi0 * self._Ml_sum
         s5 = math.sqrt(c5)
 
-        def lat_nl(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        def lat_nl(z: FloatArray) -> tuple[FloatArray, FloatArray, None]:
             psi_ = psi0 + Ml @ z
-            return s5 * a_fix * np.sin(psi_), (s5 * a_fix * np.cos(psi_))[:, None] * Ml
+            return s5 * a_fix * np.sin(psi_), (s5 * a_fix * np.cos(psi_))[:, None] * Ml, None
 
         def lat_obj(z: FloatArray) -> float:
             psi_ = psi0 + Ml @ z
@@ -681,9 +685,16 @@ class TrajectoryOptimizer:
         c6 = w[5] * mask / max(float(np.sum(mask)), 1.0)
         cj, cs = cfg.jerk_regulariser / n, cfg.cap_penalty / n
         Q = np.zeros((nz, nz))
-        Q[:n, :n] = c1 * self._MvtMv + Ma.T @ (ca_[:, None] * Ma) + Mx.T @ (c6[:, None] * Mx) + cj * self._eye
+        # Ma' diag(ca) Ma [i, k] = tau^2 sum_{m >= max(i, k)} ca_m (Ma is tau * lower ones)
+        tail = np.cumsum(ca_[::-1])[::-1]
+        Qjj = c1 * self._MvtMv + (tau * tau) * tail[self._maxij] + cj * self._eye
+        qj = c1 * (Mv.T @ (bv - inp.v_lim)) + (tau * a0) * tail
+        if w[5] > 0.0 and mask.any():
+            Qjj += Mx.T @ (c6[:, None] * Mx)
+            qj += Mx.T @ (c6 * (bx - inp.x_queue))
+        Q[:n, :n] = Qjj
         q = np.zeros(nz)
-        q[:n] = c1 * (Mv.T @ (bv - inp.v_lim)) + Ma.T @ (ca_ * ba) + Mx.T @ (c6 * (bx - inp.x_queue))
+        q[:n] = qj
         lin = np.zeros(nz)
         if K:
             Q[n:, n:] = cs * np.eye(K)
@@ -691,12 +702,24 @@ class TrajectoryOptimizer:
         s3 = math.sqrt(w[2] / n) * has
         fcfg = cfg.features
 
-        def lon_nl(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        def lon_nl(z: FloatArray) -> tuple[FloatArray, FloatArray, Callable[[], FloatArray]]:
             j = z[:n]
-            phi, dv, dx = headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
+            phi, dv, dx, hs = headway_derivatives(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
+            assert hs is not None
             J = np.zeros((n, nz))
             J[:, :n] = s3 * (dv[:, None] * Mv + dx[:, None] * Mx)
-            return s3 * phi, J
+
+            def curv() -> FloatArray:
+                # per point, in (v_i, x_i): grad grad' + phi hess, clipped to PSD, times s3^2
+                bvv, bvx, bxx = psd_2x2(dv * dv + phi * hs[0], dv * dx + phi * hs[1], dx * dx + phi * hs[2])
+                s33 = s3 * s3
+                cvx = Mv.T @ ((s33 * bvx)[:, None] * Mx)
+                out = np.zeros((nz, nz))
+                cvv = Mv.T @ ((s33 * bvv)[:, None] * Mv)
+                out[:n, :n] = cvv + cvx + cvx.T + Mx.T @ ((s33 * bxx)[:, None] * Mx)
+                return out
+
+            return s3 * phi, J, curv
 
         def lon_obj(z: FloatArray) -> float:
             val = float(z @ (Q @ z) + 2.0 * q @ z + lin @ z)
