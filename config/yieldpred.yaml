@@ -10,6 +10,7 @@
     map_file: ""              # empty: take the map from the latched intersection_map topic
     input_best_effort: false  # true for trackers publishing with qos_profile_sensor_data
     stale_spat_s: 1.0         # SPaT older than this (data time) is unavailable [s]
+    spat_wait_s: 0.2          # a frame waits at most this long (wall) for its instant's SPaT [s]
     max_objects: 500          # objects per frame beyond this are dropped and reported
     heading_tolerance_deg: 60.0
     lateral_margin_m: 1.0

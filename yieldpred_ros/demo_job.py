@@ -61,14 +61,25 @@ def _run_live(opts: DemoOptions, bag: Path, models: Path, recorded: Path, log_di
         shutil.rmtree(recorded)
     nodes_log = (log_dir / "nodes.log").open("w")
     nodes = subprocess.Popen(
-        _cli("run", "--namespace", opts.namespace, "--models", str(models), "--record", str(recorded)),
+        _cli(
+            "run",
+            "--namespace",
+            opts.namespace,
+            "--models",
+            str(models),
+            "--record",
+            str(recorded),
+            "--isolate",
+            "trajectory",
+        ),
         env=env,
         stdout=nodes_log,
         stderr=subprocess.STDOUT,
     )
     try:
-        deadline = time.monotonic() + 60
-        while "started" not in (log_dir / "nodes.log").read_text():
+        deadline = time.monotonic() + 90
+        # two processes: perception + intention + recorder, and the trajectory node
+        while (log_dir / "nodes.log").read_text().count("started") < 2:
             if nodes.poll() is not None or time.monotonic() > deadline:
                 raise YieldpredError(
                     f"the nodes did not start; see {log_dir / 'nodes.log'}:\n"

@@ -41,3 +41,21 @@ def test_frame_older_than_everything_gets_the_earliest_and_old_snapshots_are_pru
     assert h.at(0.0)[1].stamp_s >= 11.8
     h.clear()
     assert len(h) == 0 and dict(h.at(12.0)) == {}
+
+
+def test_covers_says_when_a_frame_need_not_wait_longer() -> None:
+    h = SpatHistory()
+    assert not h.covers(10.0)  # nothing heard yet: wait
+    h.add(snap(10.0, 1))
+    h.add(snap(9.9, 2))
+    assert not h.covers(10.0)  # intersection 2's SPaT of 10.0 is still on its way
+    h.add(snap(10.0, 2))
+    assert h.covers(10.0) and not h.covers(10.1)
+
+
+def test_covers_waits_for_every_expected_intersection() -> None:
+    h = SpatHistory()
+    h.add(snap(10.0, 1))
+    assert h.covers(10.0) and not h.covers(10.0, expected=(1, 2))
+    h.add(snap(10.0, 2))
+    assert h.covers(10.0, expected=(1, 2))

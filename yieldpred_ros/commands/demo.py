@@ -1,7 +1,7 @@
 """`yieldpred demo`: the main job on the bundled sample, end to end through the live nodes.
 
 1. load the sample replay (ground truth: tracks and yellow-light episodes);
-2. start `yieldpred run` (the three nodes, one process) recording its outputs;
+2. start `yieldpred run --isolate trajectory` recording its outputs;
 3. `yieldpred replay` the sample into it over Fast DDS, under its own namespace and domain;
 4. run the same stages offline over the same bag (what the nodes should have computed);
 5. score both against what the vehicles did, compare them, print the paper-style table and

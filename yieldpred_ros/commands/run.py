@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import functools
+import signal
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,6 +34,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--use-sim-time", action="store_true", help="follow /clock (from 'yieldpred replay --clock')"
     )
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument(
+        "--isolate",
+        nargs="+",
+        choices=["trajectory"],
+        default=[],
+        metavar="NODE",
+        help=(
+            "run these nodes in child processes of their own instead of in this one: the nodes of "
+            "one process share Python's interpreter lock, and a long trajectory cycle (0.2-1 s) "
+            "then delays the 10 Hz perception and intention stages (e.g. --isolate trajectory)"
+        ),
+    )
 
 
 def _param(name: str, value: object) -> Any:
@@ -61,7 +75,23 @@ def run(args: argparse.Namespace) -> int:
 
         over = [_param("model_file", str(args.models / "intention.json"))] if args.models else []
         factories.append(functools.partial(IntentionNode, parameter_overrides=common + over))
-    if "trajectory" in args.nodes:
+    children: list[subprocess.Popen[bytes]] = []
+    if "trajectory" in args.nodes and "trajectory" in args.isolate:
+        extra = ["-p", f"weights_file:={args.models / 'trajectory.json'}"] if args.models else []
+        extra += ["-p", f"map_file:={args.map}"] if args.map else []
+        extra += ["-p", "use_sim_time:=true"] if args.use_sim_time else []
+        children.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "yieldpred_ros.ros.trajectory_node",
+                    *ros_args(params, args.namespace)[1:],
+                    *extra,
+                ]
+            )
+        )
+    elif "trajectory" in args.nodes:
         from yieldpred_ros.ros.trajectory_node import TrajectoryNode
 
         over = [_param("weights_file", str(args.models / "trajectory.json"))] if args.models else []
@@ -77,6 +107,15 @@ def run(args: argparse.Namespace) -> int:
         names = ", ".join(n.get_fully_qualified_name() for n in nodes)
         print(f"yieldpred run: started {names} (params {params}); Ctrl-C to stop", file=sys.stderr)
 
-    return spin_nodes(
-        factories, ros_args(params, args.namespace), on_started=started, duration_s=args.duration
-    )
+    try:
+        return spin_nodes(
+            factories, ros_args(params, args.namespace), on_started=started, duration_s=args.duration
+        )
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.send_signal(signal.SIGINT)
+            try:
+                child.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                child.kill()

@@ -11,7 +11,7 @@ staleness check applies).
 from __future__ import annotations
 
 import bisect
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 from yieldpred_ros.core.types import SpatSnapshot
 
@@ -46,6 +46,15 @@ class SpatHistory:
             k = bisect.bisect_right(stamps, stamp_s + 1e-6)
             out[iid] = self._snaps[iid][max(0, k - 1)]
         return out
+
+    def covers(self, stamp_s: float, expected: Iterable[int] = ()) -> bool:
+        """Whether every intersection in ``expected`` and every one heard from so far has a
+        snapshot at or after ``stamp_s`` (so the frame's SPaT has arrived and waiting longer
+        cannot change the answer); False before any SPaT at all."""
+        ids = set(expected) | set(self._stamps)
+        return bool(ids) and all(
+            iid in self._stamps and self._stamps[iid][-1] >= stamp_s - 1e-6 for iid in ids
+        )
 
     def clear(self) -> None:
         self._stamps.clear()

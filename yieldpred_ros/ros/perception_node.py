@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -27,6 +27,7 @@ from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig
 from yieldpred_ros.core.errors import YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
 from yieldpred_ros.core.spat_history import SpatHistory
+from yieldpred_ros.core.types import TrackedObjectFrame
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
 from yieldpred_ros.ros.input_guard import GuardConfig, InputGuard
@@ -53,6 +54,13 @@ SPECS: list[ParamSpec] = [
         read_only=True,
     ),
     ParamSpec("stale_spat_s", 1.0, "SPaT older than this (data time) counts as unavailable [s]", 0.0, 30.0),
+    ParamSpec(
+        "spat_wait_s",
+        0.2,
+        "a frame waits at most this long (wall time) for the SPaT of its own instant [s]; 0 = never",
+        0.0,
+        2.0,
+    ),
     ParamSpec("max_objects", 500, "objects per frame beyond this are dropped and reported", 1, 100000),
     ParamSpec("heading_tolerance_deg", 60.0, "largest heading difference to an approach [deg]", 1.0, 180.0),
     ParamSpec("lateral_margin_m", 1.0, "how far beside the stop bar a vehicle may be [m]", 0.0, 20.0),
@@ -111,6 +119,9 @@ class PerceptionInputNode(Node):
         self._config = association_config(values)
         self._associator: ApproachAssociator | None = None
         self._spat = SpatHistory()
+        # frames waiting for the SPaT of their instant: (frame, wall time of arrival)
+        self._pending: deque[tuple[TrackedObjectFrame, float]] = deque()
+        self.create_timer(0.05, self._drain_on_timer)
         if values["map_file"]:
             self._set_map(load_map_file(str(values["map_file"])), source=str(values["map_file"]))
         else:
@@ -190,10 +201,10 @@ class PerceptionInputNode(Node):
             self._diag.issue(f.category, f.detail, level=f.level)
         if use:
             self._spat.add(snap)
+            self._drain()
 
     @diag.guarded
     def _on_tracked(self, msg: Any) -> None:
-        t0 = time.perf_counter()
         self._diag.tick(topics.TRACKED_OBJECTS)
         try:
             frame = conversions.tracked_frame_from_msg(msg)
@@ -205,12 +216,43 @@ class PerceptionInputNode(Node):
             self._diag.issue(f.category, f.detail, level=f.level)
         if verdict.reset:
             self._spat.clear()
+            self._pending.clear()
         if verdict.frame is None:
             return
         if self._associator is None:
             self._diag.issue("no map", "tracked objects dropped until the intersection map arrives")
             return
-        frame = verdict.frame
+        self._pending.append((verdict.frame, time.monotonic()))
+        self._drain()
+
+    @diag.guarded
+    def _drain_on_timer(self) -> None:
+        self._drain()
+
+    def _drain(self) -> None:
+        """Associate waiting frames in order, each once the SPaT of its instant is here (SPaT
+        and frames travel on separate topics and can be processed out of order) or once it has
+        waited ``spat_wait_s``; a late SPaT then counts as stale for that frame, as it would."""
+        wait_s = float(self._params.values["spat_wait_s"])
+        while self._pending:
+            frame, arrived = self._pending[0]
+            ready = (
+                self._spat.covers(frame.stamp_s, self._served())
+                or time.monotonic() - arrived >= wait_s
+                or len(self._pending) > 100
+            )
+            if not ready:
+                return
+            self._pending.popleft()
+            self._associate(frame)
+
+    def _served(self) -> tuple[int, ...]:
+        return self._associator.map.intersection_ids if self._associator is not None else ()
+
+    def _associate(self, frame: TrackedObjectFrame) -> None:
+        t0 = time.perf_counter()
+        if self._associator is None:
+            return
         assoc = self._associator.associate(frame, self._spat.at(frame.stamp_s))
         out = conversions.approach_states_to_msg(
             frame.stamp_s,

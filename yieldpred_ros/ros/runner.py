@@ -124,4 +124,9 @@ def spin_nodes(
 
 def node_main(factory: NodeFactory, argv: Sequence[str] | None = None) -> int:
     """Console-script body for one node (``ros2 run yieldpred_ros <node>``)."""
-    return spin_nodes([factory], argv if argv is not None else sys.argv)
+
+    def started(nodes: list[Any]) -> None:
+        names = ", ".join(n.get_fully_qualified_name() for n in nodes)
+        print(f"yieldpred: started {names}", file=sys.stderr, flush=True)
+
+    return spin_nodes([factory], argv if argv is not None else sys.argv, on_started=started)
