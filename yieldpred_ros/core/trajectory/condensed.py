@@ -21,7 +21,12 @@ the longitudinal problem *is* a QP: one iteration. The QP is solved by
    corrections of it; the KKT conditions of a convex QP are sufficient, so a guess that
    passes is the optimum;
 2. otherwise a CasADi ``conic`` solver (``SolverSettings.dense_qpsol``, DAQP: a dual
-   active-set method for small dense QPs, fastest of qrqp/daqp/osqp/highs/proxqp here).
+   active-set method for small dense QPs).
+
+Measured on 188 QPs recorded from 60 bench cases (cold multipliers, loaded 2-core box): the
+guess alone solves 163, guess + DAQP median 45 us; conic alone: daqp 280 us (exact, 0
+failures), proxqp 455 us (objective off by up to 1.8e-2 at default tolerances), qrqp 846 us
+(8 failures, wrong optima), osqp 926 us (10 failures), highs > 60 s for the set.
 
 Multipliers are reported in the layout of the uncondensed (multiple-shooting) NLPs (bounds of
 ``v``, ``a`` as the rows' multipliers), so warm starts are interchangeable between the paths.

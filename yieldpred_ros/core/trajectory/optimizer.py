@@ -25,13 +25,18 @@ so each solve is two small multiple-shooting NLPs, one block-coordinate pass:
    with ``psi`` fixed to step 1's result, so its dynamics are exact and linear.
 
 ``y`` then follows from the dynamics. The reported objective is the full cost of the final
-trajectory (not of the sub-problems). ``tools/bench_trajectory.py`` and the tests compare it
-with IPOPT on the coupled 5-state problem.
+trajectory (not of the sub-problems).
 
-Every cost term is a sum of squares, so the fast path is ``sqpmethod`` with a Gauss-Newton
-Hessian (PSD by construction, block diagonal in multiple shooting) and ``qrqp``; IPOPT with
-the exact Hessian solves the very same NLPs as the reference. All solver settings live in
-``SolverSettings`` and become solver options in one place, ``SolverSettings.to_options``.
+Fast path (``SolverSettings.method = "condensed"``, default): both sub-problems condensed to
+their controls (with heading fixed the longitudinal dynamics are linear, so ``x, v, a`` are
+affine in the jerk) and solved by Gauss-Newton SQP in numpy with dense QPs, see
+``condensed.py``; the optimum is the same, only its posing to the solver differs. The
+multiple-shooting NLPs above stay as the reference: IPOPT with the exact Hessian
+(``method = "ipopt"``, what the tests and ``tools/bench_trajectory.py`` compare the condensed
+objective with, so they also check the condensing) and ``sqpmethod`` + ``qrqp`` with a
+Gauss-Newton Hessian (``method = "sqpmethod"``, the former fast path and the condensed path's
+fallback on failure). All nlpsol settings live in ``SolverSettings`` and become solver options
+in one place, ``SolverSettings.to_options``.
 """
 
 from __future__ import annotations
@@ -459,7 +464,9 @@ class TrajectoryOptimizer:
             cfg.features,
         )
         zero = np.zeros(n)
-        slack = traj.get("slack", zero)
+        # s >= 0 is a bound: IPOPT ends with each slack up to ~1e-8 below it (bound_relax_factor),
+        # which the linear penalty would count as a -1e-5 "better" objective with 30 slacks
+        slack = np.maximum(traj.get("slack", zero), 0.0)
         reg = (
             cfg.jerk_regulariser * float(np.sum(traj.get("jerk", zero) ** 2))
             + cfg.omega_regulariser * float(np.sum(traj.get("omega", zero) ** 2))
