@@ -132,7 +132,8 @@ def _train_trajectory(
         subset = paper_subset(ds.episodes, max(2, round(n_demos * len(ds.episodes) / len(episodes))), "train")
         chosen += len(subset)
         sources.append((subset, ds.track_of))
-    weights = train_trajectory_weights_from(sources, progress=progress)
+    green_sources = [(ds.tracks, ds.track_of) for ds in datasets]
+    weights = train_trajectory_weights_from(sources, progress=progress, green_sources=green_sources)
     weights.save(out_dir / TRAJECTORY_FILE)
     return {
         "n_trajectories": chosen,
@@ -142,6 +143,8 @@ def _train_trajectory(
         "converged": [weights.config.get("converged_pass"), weights.config.get("converged_stop")],
         "theta_pass": list(weights.theta_pass),
         "theta_stop": list(weights.theta_stop),
+        "theta_green": list(weights.theta_green) if weights.theta_green else None,
+        "n_demos_green": weights.config.get("n_demos_green"),
     }
 
 

@@ -214,9 +214,10 @@ def learn_mode(
     optimizer: TrajectoryOptimizer | None = None,
     progress: bool = True,
     theta0: FloatArray | None = None,
+    label: str | None = None,
 ) -> IrlResult:
-    """Algorithm 1 for one mode's demonstrations."""
-    name = "pass" if mode == Intention.PASS else "stop"
+    """Algorithm 1 for one mode's demonstrations (``label`` names them in messages)."""
+    name = label or ("pass" if mode == Intention.PASS else "stop")
     if not demos:
         raise InputDataError(
             f"trajectory IRL: no {name} demonstrations (need yellow episodes labelled {name.upper()} "
@@ -287,9 +288,13 @@ def train_trajectory_weights_from(
     sources: Sequence[tuple[Sequence[YellowEpisode], TrackLookup]],
     cfg: IrlConfig | None = None,
     progress: bool = True,
+    green_sources: Sequence[tuple[Sequence[ApproachTrack], TrackLookup]] = (),
 ) -> TrajectoryWeights:
     """Like :func:`train_trajectory_weights` over several datasets, each with its own track
-    lookup (vehicle ids of different replays collide, so leaders are found per source)."""
+    lookup (vehicle ids of different replays collide, so leaders are found per source).
+
+    ``green_sources`` (tracks, lookup) adds theta_green, learned on windows that stay green
+    (``green.py``): the pass weights of a vehicle on green or past the bar."""
     cfg = cfg or IrlConfig()
     uncapped = replace(cfg, max_demos_per_mode=2**31 - 1)
     demos: dict[Intention, list[Demonstration]] = {Intention.PASS: [], Intention.STOP: []}
@@ -303,7 +308,7 @@ def train_trajectory_weights_from(
     opt = TrajectoryOptimizer(cfg.optimizer)
     res = {m: learn_mode(demos[m], m, cfg, opt, progress) for m in (Intention.PASS, Intention.STOP)}
     rp, rs = res[Intention.PASS], res[Intention.STOP]
-    config = {
+    config: dict[str, object] = {
         "trained": True,
         "n_demos_pass": len(demos[Intention.PASS]),
         "n_demos_stop": len(demos[Intention.STOP]),
@@ -312,6 +317,23 @@ def train_trajectory_weights_from(
         "irl": {k: v for k, v in asdict(cfg).items() if k != "optimizer"},
         "optimizer": asdict(cfg.optimizer),
     }
+    curves = {"pass": rp.curve, "stop": rs.curve}
+    theta_green = norm_green = None
+    if green_sources:
+        from yieldpred_ros.core.trajectory.green import green_demonstrations
+
+        green: list[Demonstration] = []
+        for tracks, lookup in green_sources:
+            green += green_demonstrations(tracks, lookup, cfg, cfg.max_demos_per_mode)
+        if len(green) > cfg.max_demos_per_mode:
+            idx = np.linspace(0, len(green) - 1, cfg.max_demos_per_mode).round().astype(int)
+            green = [green[i] for i in idx]
+        rg = learn_mode(green, Intention.PASS, cfg, opt, progress, label="green")
+        theta_green = tuple(float(x) for x in rg.theta)
+        norm_green = tuple(float(x) for x in rg.normalisers)
+        config["n_demos_green"] = len(green)
+        config["converged_green"] = rg.converged
+        curves["green"] = rg.curve
     return TrajectoryWeights(
         tuple(float(x) for x in rp.theta),
         tuple(float(x) for x in rs.theta),
@@ -319,5 +341,7 @@ def train_trajectory_weights_from(
         tuple(float(x) for x in rs.normalisers),
         FEATURE_NAMES,
         config,
-        {"pass": rp.curve, "stop": rs.curve},
+        curves,
+        theta_green,
+        norm_green,
     )

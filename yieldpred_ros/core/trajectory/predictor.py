@@ -312,7 +312,9 @@ class TrajectoryPredictor:
             a0=st.accel_mps2,
             psi0=st.heading_rel_rad,
             v_lim=v_lim,
-            weights=self.weights.effective(mode, lam),
+            weights=self.weights.effective(
+                mode, lam, green=st.phase.is_green or st.distance_to_stop_bar_m <= 0.0
+            ),
             lead_rear=lead,
             x_queue=slot.x_queue_m if stop else 0.0,
             i_launch=launch_step(slot.t_launch_s, st.stamp_s, n, dt) if stop else 0,

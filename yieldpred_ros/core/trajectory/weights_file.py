@@ -47,11 +47,19 @@ class TrajectoryWeights:
     feature_names: tuple[str, ...] = FEATURE_NAMES
     config: dict[str, Any] = field(default_factory=dict)
     curve: dict[str, list[dict[str, float]]] = field(default_factory=dict)
+    theta_green: tuple[float, ...] | None = None
+    """Pass-mode weights for driving on green (``green.py``); None in files without them."""
+    normalisers_green: tuple[float, ...] | None = None
 
-    def effective(self, mode: Intention, driver_lambda: float = 0.5) -> FloatArray:
-        """Optimiser weights: theta / normaliser, mode's features only, lambda applied."""
+    def effective(self, mode: Intention, driver_lambda: float = 0.5, green: bool = False) -> FloatArray:
+        """Optimiser weights: theta / normaliser, mode's features only, lambda applied.
+
+        ``green``: the vehicle is on green or past the stop bar; its pass mode then uses
+        theta_green where the file has it."""
         if mode == Intention.STOP:
             theta, norm, mask = self.theta_stop, self.normalisers_stop, STOP_MASK
+        elif green and self.theta_green is not None and self.normalisers_green is not None:
+            theta, norm, mask = self.theta_green, self.normalisers_green, PASS_MASK
         else:
             theta, norm, mask = self.theta_pass, self.normalisers_pass, PASS_MASK
         out: FloatArray = np.asarray(theta) / np.asarray(norm) * mask * lambda_scale(driver_lambda)
@@ -64,7 +72,7 @@ class TrajectoryWeights:
         return cls((1.0,) * 6, (1.0,) * 6, norm, norm, config={"trained": False})
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "format": FORMAT,
             "version": VERSION,
             "feature_names": list(self.feature_names),
@@ -75,6 +83,10 @@ class TrajectoryWeights:
             "config": self.config,
             "curve": self.curve,
         }
+        if self.theta_green is not None and self.normalisers_green is not None:
+            out["theta_green"] = list(self.theta_green)
+            out["normalisers_green"] = list(self.normalisers_green)
+        return out
 
     def save(self, path: str | Path) -> None:
         p = Path(path)
@@ -102,7 +114,12 @@ class TrajectoryWeights:
             got = data.get("feature_names")
             raise ModelFileError(f"{where}: feature_names {got} != {list(FEATURE_NAMES)}")
         vecs: dict[str, tuple[float, ...]] = {}
-        for key in ("theta_pass", "theta_stop", "normalisers_pass", "normalisers_stop"):
+        optional = ("theta_green", "normalisers_green")
+        if any(k in data for k in optional) and not all(k in data for k in optional):
+            raise ModelFileError(f"{where}: theta_green and normalisers_green come together")
+        for key in ("theta_pass", "theta_stop", "normalisers_pass", "normalisers_stop", *optional):
+            if key in optional and key not in data:
+                continue
             raw = data.get(key)
             if not isinstance(raw, list) or len(raw) != N_FEATURES:
                 raise ModelFileError(f"{where}: {key} must be a list of {N_FEATURES} numbers")
@@ -114,6 +131,13 @@ class TrajectoryWeights:
                 raise ModelFileError(f"{where}: {key} must be finite and > 0, got {list(vals)}")
             vecs[key] = vals
         return cls(
-            vecs["theta_pass"], vecs["theta_stop"], vecs["normalisers_pass"], vecs["normalisers_stop"],
-            FEATURE_NAMES, dict(data.get("config", {})), dict(data.get("curve", {})),
+            vecs["theta_pass"],
+            vecs["theta_stop"],
+            vecs["normalisers_pass"],
+            vecs["normalisers_stop"],
+            FEATURE_NAMES,
+            dict(data.get("config", {})),
+            dict(data.get("curve", {})),
+            vecs.get("theta_green"),
+            vecs.get("normalisers_green"),
         )
