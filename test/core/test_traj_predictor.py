@@ -161,9 +161,15 @@ def test_traj_standing_shortcut_matches_the_optimum(predictor: TrajectoryPredict
 
 
 def test_traj_lambda_updates_alternate_halves() -> None:
-    from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaTracker
+    from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
 
-    tr = DriverLambdaTracker()
+    # default: every vehicle every 0.5 s cycle (staggering cost ADE on a bag1 dev split)
+    tr0 = DriverLambdaTracker()
+    assert tr0.due(2, 10.0) and tr0.due(3, 10.0)
+    tr0._last_update[2] = 10.0
+    assert not tr0.due(2, 10.2) and tr0.due(2, 10.5)
+
+    tr = DriverLambdaTracker(DriverLambdaConfig(update_period_s=1.0, stagger_s=0.5))
     # never-updated vehicles: even ids in even 0.5 s slots, odd ids in odd ones
     assert tr.due(2, 10.0) and not tr.due(3, 10.0)
     assert tr.due(3, 10.5) and not tr.due(2, 10.5)

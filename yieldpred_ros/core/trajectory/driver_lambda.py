@@ -30,13 +30,15 @@ class DriverLambdaConfig:
     """Candidates are lambda - step, lambda, lambda + step (clipped to the bounds)."""
     bounds: tuple[float, float] = (0.05, 0.95)
     """Range of lambda."""
-    update_period_s: float = 1.0
-    """How often one vehicle's lambda is re-chosen [s]. With predictions every 0.5 s the
-    vehicles are staggered in two halves by id parity (``stagger_s``), so each cycle updates
-    about half of them (was every vehicle every 0.5 s: half the predictor's cycle time)."""
-    stagger_s: float = 0.5
-    """A vehicle's first update waits for its half: even ids in even multiples of this, odd
-    ids in odd ones [s] (then every ``update_period_s``, so the halves stay apart)."""
+    update_period_s: float = 0.5
+    """How often one vehicle's lambda is re-chosen [s]: every prediction cycle. Updating half the
+    vehicles per cycle (1.0 s, staggered by id parity, ``stagger_s = 0.5``) halves the lambda
+    solves but costs accuracy: on a development split of bag1 (20 episodes outside the
+    training subset) all-vehicles ADE 0.689 m every 0.5 s vs 0.712 m staggered, yellow ADE
+    1.131 vs 1.162 m (the standing-queue shortcut changed neither by more than 3e-4 m)."""
+    stagger_s: float = 0.0
+    """> 0: a vehicle's first update waits for its half, even ids in even multiples of this,
+    odd ids in odd ones [s] (use with ``update_period_s = 2 stagger_s``). 0: no stagger."""
     window_s: float = 1.0
     """Length of the observed stretch the candidates are compared on [s]."""
     history_s: float = 2.0
@@ -85,6 +87,8 @@ class DriverLambdaTracker:
     def due(self, vehicle_id: int, now_s: float) -> bool:
         last = self._last_update.get(vehicle_id)
         if last is None:
+            if self.config.stagger_s <= 0.0:
+                return True
             # first update in the vehicle's half: even ids in even stagger slots, odd in odd
             slot = math.floor(now_s / self.config.stagger_s + 1e-6)
             return slot % 2 == vehicle_id % 2
