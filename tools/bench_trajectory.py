@@ -25,6 +25,9 @@ the same day; its earlier quieter-box figures were 0.70 / 1.74 ms, cycle 0.95 / 
   IRL training (60 traj.)     16.3 s       9.7 s
   ==========================  ===========  ===========
 
+With lambda updated for every vehicle every cycle again (2939981: 114 lambda updates instead of
+57, see ``DriverLambdaConfig.update_period_s``) the cycle measured 0.67 / 0.72 s
+(``--skip eval train solve``, default weights).
 (the 2.8e-4 was IPOPT's bound relaxation of the slacks, counted by the linear penalty; the
 objective now clips them.) Targets not met: 10x IPOPT and a 0.3 s cycle. A condensed solve is
 ~2 QPs of which ~90 % are solved by the active-set guess (one KKT solve), so the time is now
