@@ -18,8 +18,8 @@ TOOLS = Path(__file__).resolve().parent
 #: name -> arguments; each script has its own --help.
 BENCHMARKS: dict[str, list[str]] = {
     "intention": ["bench_intention.py", "--vehicles", "1000"],
-    "trajectory": ["bench_trajectory.py"],
-    "nodes": ["bench_nodes.py"],
+    "trajectory": ["bench_trajectory.py", "--skip", "eval"],  # real-data ADE comes from `make paper`
+    "nodes": ["bench_nodes.py", "--vehicles", "50", "200", "--seconds", "10"],
     "convert": ["bench_convert.py", "--rows", "1600000"],
 }
 

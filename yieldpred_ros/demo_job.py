@@ -227,9 +227,10 @@ def run_demo(opts: DemoOptions) -> int:
     agree = report["live_vs_offline"]
     ci, ct = agree["intentions"], agree["trajectories"]
     print(
-        f"Live vs offline: {ci['n_common']} intentions in common, max |dP(pass)| "
-        f"{ci['max_abs_p_pass_difference']:.2e}; {ct['n_within_tolerance']}/{ct['n_common']} trajectories "
-        f"within {ct['tolerance_m']} m"
+        f"Live vs offline: the nodes answered {ci['n_common']} of the {ci['n_b']} vehicle-frames the offline "
+        f"pipeline did, {ci['n_identical']} identically; {ct['n_within_tolerance']} of {ct['n_common']} "
+        f"common trajectories within {ct['tolerance_m']} m (differences: SPaT arriving after its frame, "
+        "and lambda updates seeing a different history)"
     )
     print(f"report: {out / 'report.json'}   figures: {plots}   ({time.monotonic() - t_start:.0f} s)")
     return 0

@@ -142,6 +142,14 @@ def compare_intentions(a: Sequence[IntentionEstimate], b: Sequence[IntentionEsti
         if math.isfinite(ia[k].p_pass) and math.isfinite(ib[k].p_pass)
     ]
     same_none = sum(1 for k in common if not math.isfinite(ia[k].p_pass) and not math.isfinite(ib[k].p_pass))
+
+    def identical(x: IntentionEstimate, y: IntentionEstimate) -> bool:
+        if x.source != y.source:
+            return False
+        if not (math.isfinite(x.p_pass) and math.isfinite(y.p_pass)):
+            return not math.isfinite(x.p_pass) and not math.isfinite(y.p_pass)
+        return abs(x.p_pass - y.p_pass) <= 1e-9
+
     return {
         "n_a": len(ia),
         "n_b": len(ib),
@@ -149,6 +157,7 @@ def compare_intentions(a: Sequence[IntentionEstimate], b: Sequence[IntentionEsti
         "max_abs_p_pass_difference": max(diffs) if diffs else 0.0,
         "n_both_no_prediction": same_none,
         "n_disagreeing_source": sum(1 for k in common if ia[k].source != ib[k].source),
+        "n_identical": sum(1 for k in common if identical(ia[k], ib[k])),
     }
 
 
