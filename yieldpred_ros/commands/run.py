@@ -35,6 +35,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     parser.add_argument(
+        "--executor",
+        choices=["single", "multi"],
+        default="single",
+        help=(
+            "rclpy executor for the nodes of this process (default single: the multi-threaded one "
+            "was 3-4x slower at 200 vehicles, its threads contending for the interpreter lock)"
+        ),
+    )
+    parser.add_argument(
         "--isolate",
         nargs="+",
         choices=["trajectory"],
@@ -109,7 +118,11 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         return spin_nodes(
-            factories, ros_args(params, args.namespace), on_started=started, duration_s=args.duration
+            factories,
+            ros_args(params, args.namespace),
+            on_started=started,
+            duration_s=args.duration,
+            executor_kind=args.executor,
         )
     finally:
         for child in children:

@@ -1,4 +1,4 @@
-"""Start nodes in one process with a MultiThreadedExecutor; clean exit on Ctrl-C and SIGTERM.
+"""Start nodes in one process (single-threaded executor by default); clean exit on Ctrl-C and SIGTERM.
 
 The same function serves ``yieldpred run`` (three nodes, optionally a recorder) and each
 node's own console script (``ros2 run yieldpred_ros intention_node``). A node that cannot
@@ -65,6 +65,7 @@ def spin_nodes(
     num_threads: int | None = None,
     on_started: Callable[[list[Any]], None] | None = None,
     duration_s: float | None = None,
+    executor_kind: str = "single",
 ) -> int:
     """Init rclpy with ``args``, build the nodes, spin until shutdown; returns an exit code.
 
@@ -73,7 +74,12 @@ def spin_nodes(
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.executors import (
+        Executor,
+        ExternalShutdownException,
+        MultiThreadedExecutor,
+        SingleThreadedExecutor,
+    )
     from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
     from rclpy.utilities import try_shutdown
@@ -86,7 +92,7 @@ def spin_nodes(
         signal_handler_options=SignalHandlerOptions.ALL,
     )
     nodes: list[Any] = []
-    executor = None
+    executor: Executor | None = None
     code = 0
     try:
         try:
@@ -95,7 +101,17 @@ def spin_nodes(
         except YieldpredError as exc:
             print(f"yieldpred: error: {exc}", file=sys.stderr)
             return 1
-        executor = MultiThreadedExecutor(num_threads=num_threads or max(2, len(nodes) + 1), context=context)
+        # Single-threaded by default: measured with 200 vehicles at 10 Hz, rclpy's multi-threaded
+        # executor made the perception and intention callbacks 3-4x slower (its threads fight
+        # over the interpreter lock) and fell behind (p50 latency 3-4 s, frames lost), where
+        # the single-threaded one kept up (p50 18 ms). Long work belongs in its own process
+        # (`yieldpred run --isolate trajectory`), not in another thread.
+        if executor_kind == "multi":
+            executor = MultiThreadedExecutor(
+                num_threads=num_threads or max(2, len(nodes) + 1), context=context
+            )
+        else:
+            executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             executor.add_node(node)
         if on_started is not None:
