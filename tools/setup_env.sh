@@ -82,7 +82,8 @@ fi
 # --- the package itself ----------------------------------------------------------------
 step "installing yieldpred_ros into $venv"
 "$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation --force-reinstall .
-[ -f "$venv/share/yieldpred_ros/config/yieldpred.yaml" ] \
-  || fail "share/yieldpred_ros/config was not installed into $venv"
+for f in config/yieldpred.yaml config/models/intention.json config/models/trajectory.json bags/sample/metadata.yaml; do
+  [ -f "$venv/share/yieldpred_ros/$f" ] || fail "share/yieldpred_ros/$f was not installed into $venv"
+done
 "$venv/bin/yieldpred" --help >/dev/null || fail "the yieldpred console script does not run"
 step "setup complete: $venv"

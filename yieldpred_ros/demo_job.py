@@ -34,7 +34,7 @@ def _say(step: int, text: str) -> None:
 
 
 def default_sample_bag() -> Path:
-    for base in (REPO_ROOT, Path(sys.prefix) / "share" / "yieldpred_ros"):
+    for base in (Path.cwd(), REPO_ROOT, Path(sys.prefix) / "share" / "yieldpred_ros"):
         candidate = base / "bags" / "sample"
         if (candidate / "metadata.yaml").is_file():
             return candidate
