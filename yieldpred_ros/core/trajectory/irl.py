@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from yieldpred_ros.core.errors import InputDataError
 from yieldpred_ros.core.tracks import ApproachTrack, YellowEpisode
+from yieldpred_ros.core.trajectory.condensed import single_threaded_blas
 from yieldpred_ros.core.trajectory.features import FEATURE_NAMES, PASS_MASK, STOP_MASK, FeatureEvaluator
 from yieldpred_ros.core.trajectory.optimizer import (
     OptimizerConfig,
@@ -217,6 +218,19 @@ def learn_mode(
     label: str | None = None,
 ) -> IrlResult:
     """Algorithm 1 for one mode's demonstrations (``label`` names them in messages)."""
+    with single_threaded_blas():  # once for all the solves, not once per solve
+        return _learn_mode(demos, mode, cfg, optimizer, progress, theta0, label)
+
+
+def _learn_mode(
+    demos: Sequence[Demonstration],
+    mode: Intention,
+    cfg: IrlConfig,
+    optimizer: TrajectoryOptimizer | None,
+    progress: bool,
+    theta0: FloatArray | None,
+    label: str | None,
+) -> IrlResult:
     name = label or ("pass" if mode == Intention.PASS else "stop")
     if not demos:
         raise InputDataError(

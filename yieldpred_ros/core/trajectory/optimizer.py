@@ -41,6 +41,7 @@ in one place, ``SolverSettings.to_options``.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -233,20 +234,36 @@ class WarmStart:
 
 @dataclass(frozen=True)
 class Solution:
-    """Optimal (or failed) trajectory at points 1..N."""
+    """Optimal (or failed) trajectory at points 1..N.
+
+    The objective and the six features are computed on first access: the online predictor
+    never reads them, and evaluating them was ~15 % of a warm-started solve.
+    """
 
     x: FloatArray
     y: FloatArray
     v: FloatArray
     a: FloatArray
     psi: FloatArray
-    features: FloatArray
-    objective: float
     success: bool
     status: str
     iterations: int
     solve_time_s: float
     warm: WarmStart
+    cost: Callable[[], tuple[float, FloatArray]] = field(repr=False, compare=False)
+    """``() -> (objective, features)``, evaluated once by ``objective`` / ``features``."""
+
+    @functools.cached_property
+    def _cost_value(self) -> tuple[float, FloatArray]:
+        return self.cost()
+
+    @property
+    def objective(self) -> float:
+        return self._cost_value[0]
+
+    @property
+    def features(self) -> FloatArray:
+        return self._cost_value[1]
 
 
 def feasible_initial_accel(v0: float, a0: float, cfg: OptimizerConfig) -> float:
@@ -568,13 +585,12 @@ class TrajectoryOptimizer:
             v=v,
             a=a,
             psi=psi,
-            features=f,
-            objective=obj,
             success=success,
             status=status,
             iterations=it_lat + it_lon,
             solve_time_s=dt,
             warm=WarmStart(lon, lat),
+            cost=lambda: (obj, f),
         )
 
     def _cold_lon(self, x0: float, v0: float, a0: float, psi_prev: FloatArray) -> FloatArray:
@@ -595,18 +611,17 @@ class TrajectoryOptimizer:
         z5, z2 = np.zeros(self.LON_W * n), np.zeros(self.LAT_W * n)
         warm = WarmStart((z5, np.zeros(self.LON_G * n), z5.copy()), (z2, np.zeros(n), z2.copy()))
         return Solution(
-            nan,
-            nan.copy(),
-            nan.copy(),
-            nan.copy(),
-            nan.copy(),
-            np.full(6, math.nan),
-            math.nan,
-            False,
-            status,
-            0,
-            dt,
-            warm,
+            x=nan,
+            y=nan.copy(),
+            v=nan.copy(),
+            a=nan.copy(),
+            psi=nan.copy(),
+            success=False,
+            status=status,
+            iterations=0,
+            solve_time_s=dt,
+            warm=warm,
+            cost=lambda: (math.nan, np.full(6, math.nan)),
         )
 
     def _solve_condensed(self, inp: ProblemInput, warm: WarmStart | None) -> Solution:
@@ -633,13 +648,12 @@ class TrajectoryOptimizer:
         ql = c4 * psi0 * self._Ml_sum
         s5 = math.sqrt(c5)
 
-        def lat_nl(z: FloatArray) -> tuple[FloatArray, FloatArray, None]:
-            psi_ = psi0 + Ml @ z
-            return s5 * a_fix * np.sin(psi_), (s5 * a_fix * np.cos(psi_))[:, None] * Ml, None
+        def lat_res(z: FloatArray) -> FloatArray:
+            out: FloatArray = s5 * a_fix * np.sin(psi0 + Ml @ z)
+            return out
 
-        def lat_obj(z: FloatArray) -> float:
-            psi_ = psi0 + Ml @ z
-            return float(c4 * psi_ @ psi_ + c5 * np.sum((a_fix * np.sin(psi_)) ** 2) + cw * z @ z)
+        def lat_lin(z: FloatArray) -> tuple[FloatArray, None]:
+            return (s5 * a_fix * np.cos(psi0 + Ml @ z))[:, None] * Ml, None
 
         has_lat_nl = c5 > 0.0 and bool(np.any(a_fix != 0.0))
         lam_x0: FloatArray | None = None
@@ -657,8 +671,8 @@ class TrajectoryOptimizer:
             Ql,
             ql,
             np.zeros(n),
-            lat_nl if has_lat_nl else None,
-            lat_obj,
+            lat_res if has_lat_nl else None,
+            lat_lin if has_lat_nl else None,
             Ml,
             np.full(n, -pm - psi0),
             np.full(n, pm - psi0),
@@ -709,7 +723,11 @@ class TrajectoryOptimizer:
         s3 = math.sqrt(w[2] / n) * has
         fcfg = cfg.features
 
-        def lon_nl(z: FloatArray) -> tuple[FloatArray, FloatArray, Callable[[], FloatArray]]:
+        def lon_res(z: FloatArray) -> FloatArray:
+            j = z[:n]
+            return s3 * headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
+
+        def lon_lin(z: FloatArray) -> tuple[FloatArray, Callable[[], FloatArray]]:
             j = z[:n]
             phi, dv, dx, hs = headway_derivatives(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
             assert hs is not None
@@ -726,15 +744,7 @@ class TrajectoryOptimizer:
                 out[:n, :n] = cvv + cvx + cvx.T + Mx.T @ ((s33 * bxx)[:, None] * Mx)
                 return out
 
-            return s3 * phi, J, curv
-
-        def lon_obj(z: FloatArray) -> float:
-            val = float(z @ (Q @ z) + 2.0 * q @ z + lin @ z)
-            if s3 > 0.0:
-                j = z[:n]
-                phi = headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)[0]
-                val += s3 * s3 * float(phi @ phi)
-            return val
+            return J, curv
 
         A = np.zeros((2 * n + K, nz))
         A[:n, :n] = Mv
@@ -764,8 +774,8 @@ class TrajectoryOptimizer:
             Q,
             q,
             lin,
-            lon_nl if s3 > 0.0 else None,
-            lon_obj,
+            lon_res if s3 > 0.0 else None,
+            lon_lin if s3 > 0.0 else None,
             A,
             lba,
             uba,
@@ -787,7 +797,6 @@ class TrajectoryOptimizer:
         y = inp.y0 + np.cumsum(tau * v_prev * np.sin(psi_prev))
         dt = time.perf_counter() - t0
         traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
-        obj, f = self.full_cost(traj, inp)
         # warm start in the multiple-shooting layout (interchangeable with _solve_nlp's)
         lam_x_lon = np.zeros((n, self.LON_W))
         lam_x_lon[:, 0] = lon.lam_x[:n]
@@ -810,7 +819,8 @@ class TrajectoryOptimizer:
         )
         success = lat.ok and lon.ok
         status = "ok" if success else (lon.status if not lon.ok else "lateral: " + lat.status)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(psi)) and math.isfinite(obj)):
+        # finite states and (validated, finite) weights give a finite objective
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi))):
             success, status = False, "non-finite solution"
         return Solution(
             x=x,
@@ -818,11 +828,10 @@ class TrajectoryOptimizer:
             v=v,
             a=a,
             psi=psi,
-            features=f,
-            objective=obj,
             success=success,
             status=status,
             iterations=lat.iterations + lon.iterations,
             solve_time_s=dt,
             warm=warm_out,
+            cost=lambda: self.full_cost(traj, inp),
         )

@@ -28,6 +28,7 @@ import numpy as np
 
 from yieldpred_ros.core.geometry import Approach, IntersectionMap
 from yieldpred_ros.core.trajectory.baseline import constant_velocity
+from yieldpred_ros.core.trajectory.condensed import single_threaded_blas
 from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
 from yieldpred_ros.core.trajectory.optimizer import (
     OptimizerConfig,
@@ -159,6 +160,13 @@ class TrajectoryPredictor:
 
     # -- prediction ---------------------------------------------------------------------------
     def predict(
+        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
+    ) -> list[PredictedTrajectory]:
+        """One cycle: every vehicle's modes, front to back per lane, then the lambda updates."""
+        with single_threaded_blas():  # once per cycle, not once per solve
+            return self._predict(states, intentions, now_s)
+
+    def _predict(
         self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
     ) -> list[PredictedTrajectory]:
         t_cycle = time.perf_counter()
