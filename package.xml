@@ -20,7 +20,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- not in rosdep's default keys; installed from PyPI (see requirements/base.txt) -->
-  <!-- casadi, daqp, pgmpy, rosbags, mcap, eclipse-sumo -->
+  <!-- casadi, daqp, numba, pgmpy, rosbags, mcap, eclipse-sumo -->
 
   <test_depend>python3-pytest</test_depend>
 

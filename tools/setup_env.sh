@@ -86,4 +86,9 @@ for f in config/yieldpred.yaml config/models/intention.json config/models/trajec
   [ -f "$venv/share/yieldpred_ros/$f" ] || fail "share/yieldpred_ros/$f was not installed into $venv"
 done
 "$venv/bin/yieldpred" --help >/dev/null || fail "the yieldpred console script does not run"
+# the trajectory solver's numba kernels compile once into the installed package's cache, so
+# the first node start or demo does not pay ~20 s for it (run outside the tree: installed copy)
+step "compiling the trajectory solver kernels (numba; cached, quick when unchanged)"
+(cd / && "$venv/bin/python" -c 'from yieldpred_ros.core.trajectory.condensed import warm_up; warm_up()') \
+  || fail "the trajectory solver kernels did not compile (numba); see the error above"
 step "setup complete: $venv"

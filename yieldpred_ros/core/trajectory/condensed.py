@@ -33,20 +33,21 @@ Multipliers are reported in the layout of the uncondensed (multiple-shooting) NL
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterator
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
+from numba import njit
 
 try:  # the fast interface to DAQP; CasADi's conic("daqp") is the fallback
     import daqp as _daqp
 except ImportError:  # pragma: no cover - daqp is a declared dependency
     _daqp = None
 
-from yieldpred_ros.core.trajectory.features import FeatureConfig
-from yieldpred_ros.core.types import FloatArray
+from yieldpred_ros.core.types import FloatArray, IntArray
 
 _BLAS: list[Any] = []  # threadpoolctl controller, created on first use
 
@@ -186,41 +187,30 @@ class DenseQp:
         return QpResult(z, lam[:nz], lam[nz:], ok, "ok" if ok else f"daqp exit flag {int(flag)}")
 
 
-def _smax(a: FloatArray, b: float, eps: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Soft maximum of the features and its first and second derivatives in ``a``."""
+# -- compiled kernels ---------------------------------------------------------------------------
+# The sub-problems are ~30-60 wide: in numpy a solve was ~100 small array calls of a few us
+# each, several times the arithmetic. These kernels do the same arithmetic in one compiled call
+# per step (numba, cached on disk: the first process compiles them once, ``warm_up``).
+
+
+@njit(cache=True)
+def _smax_k(a: FloatArray, b: float, eps: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Soft maximum of ``a`` and ``b`` and its first and second derivatives in ``a``."""
     r = np.sqrt((a - b) ** 2 + eps * eps)
     return 0.5 * (a + b + r), 0.5 * (1.0 + (a - b) / r), 0.5 * eps * eps / r**3
 
 
-def headway_residual(x: FloatArray, v: FloatArray, lead: FloatArray, cfg: FeatureConfig) -> FloatArray:
-    """``phi = w(v) / sqrt(d(lead - x)^2 + c^2)`` (f3 = mean phi^2), the soft maxima inline."""
-    eps_v, eps_d = cfg.v_blend_mps, cfg.gap_smoothing_m
-    dv = v - cfg.v_min_mps
-    w = 0.5 * (v + cfg.v_min_mps + np.sqrt(dv * dv + eps_v * eps_v))
-    g = lead - x
-    d = 0.5 * (g + np.sqrt(g * g + eps_d * eps_d))
-    out: FloatArray = w / np.sqrt(d * d + cfg.headway_floor_m**2)
-    return out
+@njit(cache=True)
+def headway_residual(
+    x: FloatArray, v: FloatArray, lead: FloatArray, v_min: float, v_blend: float, gap_eps: float, floor: float
+) -> FloatArray:
+    """``phi = w(v) / sqrt(d(lead - x)^2 + c^2)`` (f3 = mean phi^2)."""
+    w = _smax_k(v, v_min, v_blend)[0]
+    d = _smax_k(lead - x, 0.0, gap_eps)[0]
+    return w / np.sqrt(d * d + floor * floor)
 
 
-def headway_derivatives(
-    x: FloatArray, v: FloatArray, lead: FloatArray, cfg: FeatureConfig, second: bool = True
-) -> tuple[FloatArray, FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray] | None]:
-    """``phi``, its gradient (d/dv, d/dx) and, with ``second``, its Hessian (vv, vx, xx)."""
-    w, dw, ddw = _smax(v, cfg.v_min_mps, cfg.v_blend_mps)
-    d, dd, ddd = _smax(lead - x, 0.0, cfg.gap_smoothing_m)
-    den2 = d * d + cfg.headway_floor_m**2
-    e = 1.0 / np.sqrt(den2)
-    e3 = e / den2
-    ex = d * dd * e3  # dE/dx (the gap shrinks with x)
-    phi = w * e
-    hess = None
-    if second:
-        exx = -(dd * dd + d * ddd) * e3 + 3.0 * (d * dd) ** 2 * e3 / den2
-        hess = (ddw * e, dw * ex, w * exx)
-    return phi, dw * e, w * ex, hess
-
-
+@njit(cache=True)
 def psd_2x2(a: FloatArray, b: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Nearest positive semidefinite ``[[a, b], [b, c]]`` (eigenvalues clipped at 0), vectorised."""
     m, dlt = 0.5 * (a + c), np.sqrt(0.25 * (a - c) ** 2 + b * b)
@@ -229,6 +219,334 @@ def psd_2x2(a: FloatArray, b: FloatArray, c: FloatArray) -> tuple[FloatArray, Fl
     t = 0.5 * np.arctan2(2.0 * b, a - c)
     cs, sn = np.cos(t), np.sin(t)
     return l1 * cs * cs + l2 * sn * sn, (l1 - l2) * cs * sn, l1 * sn * sn + l2 * cs * cs
+
+
+@njit(cache=True)
+def lon_setup(
+    x0: float,
+    v0: float,
+    a0: float,
+    v_lim: float,
+    w: FloatArray,
+    psi0: float,
+    psi: FloatArray,
+    mask: FloatArray,
+    cap: FloatArray,
+    x_queue: float,
+    tau: float,
+    Ma: FloatArray,
+    Mv: FloatArray,
+    ShMv: FloatArray,
+    MvtMv: FloatArray,
+    limits: FloatArray,
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray, IntArray,
+]:  # fmt: skip
+    """The longitudinal QP part in z = (jerk, slack of the capped points), see module docstring.
+
+    ``limits`` = (jerk regulariser, cap penalty, a_min, a_max, jerk_max, no-cap value).
+    Returns Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv and the capped points' indices.
+    """
+    n = psi.shape[0]
+    cj, cs = limits[0] / n, limits[1] / n
+    a_min, a_max, jm, no_cap = limits[2], limits[3], limits[4], limits[5]
+    c = np.empty(n)
+    c[0] = math.cos(psi0)
+    c[1:] = np.cos(psi[:-1])
+    idx = np.nonzero(cap < no_cap)[0]
+    K = idx.shape[0]
+    nz = n + K
+    Mx = np.empty((n, n))
+    Mx[0, :] = tau * c[0] * ShMv[0, :]
+    for i in range(1, n):
+        Mx[i, :] = Mx[i - 1, :] + tau * c[i] * ShMv[i, :]
+    bv = np.empty(n)
+    bx = np.empty(n)
+    vp, xp = v0, x0
+    for i in range(n):
+        bv[i] = v0 + tau * a0 * (i + 1)
+        xp += tau * c[i] * vp
+        bx[i] = xp
+        vp = bv[i]
+    c1 = w[0] / n
+    ca_ = (w[1] + w[4] * np.sin(psi) ** 2) / n
+    n_mask = max(mask.sum(), 1.0)
+    # Ma' diag(ca) Ma [i, k] = tau^2 sum_{m >= max(i, k)} ca_m (Ma is tau * lower ones)
+    tail = np.empty(n)
+    acc = 0.0
+    for i in range(n - 1, -1, -1):
+        acc += ca_[i]
+        tail[i] = acc
+    Q = np.zeros((nz, nz))
+    q = np.zeros(nz)
+    for i in range(n):
+        for k in range(n):
+            Q[i, k] = c1 * MvtMv[i, k] + tau * tau * tail[max(i, k)]
+        Q[i, i] += cj
+    qj = c1 * (Mv.T @ (bv - v_lim)) + (tau * a0) * tail
+    if w[5] > 0.0 and mask.sum() > 0.0:
+        c6 = w[5] * mask / n_mask
+        Q[:n, :n] += Mx.T @ (c6.reshape((n, 1)) * Mx)
+        qj += Mx.T @ (c6 * (bx - x_queue))
+    q[:n] = qj
+    lin = np.zeros(nz)
+    for k in range(K):
+        Q[n + k, n + k] = cs
+        lin[n + k] = cs
+    A = np.zeros((2 * n + K, nz))
+    A[:n, :n] = Mv
+    A[n : 2 * n, :n] = Ma
+    inf = 1e20
+    lba = np.empty(2 * n + K)
+    uba = np.empty(2 * n + K)
+    lba[:n] = -bv
+    uba[:n] = inf
+    lba[n : 2 * n] = a_min - a0
+    uba[n : 2 * n] = a_max - a0
+    for k in range(K):
+        i = idx[k]
+        A[2 * n + k, :n] = Mx[i, :]
+        A[2 * n + k, n + k] = -1.0
+        lba[2 * n + k] = -inf
+        uba[2 * n + k] = cap[i] - bx[i]
+    lbx = np.zeros(nz)
+    ubx = np.full(nz, inf)
+    lbx[:n] = -jm
+    ubx[:n] = jm
+    return Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx
+
+
+@njit(cache=True)
+def lon_linearise(
+    z: FloatArray,
+    bx: FloatArray,
+    Mx: FloatArray,
+    bv: FloatArray,
+    Mv: FloatArray,
+    lead: FloatArray,
+    s3: float,
+    feat: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Jacobian of the car-following residual ``s3 phi`` and the PSD curvature of its square / 2.
+
+    Per point, in (v_i, x_i): ``grad grad' + phi hess`` with its 2x2 blocks clipped to PSD (the
+    exact Hessian converges in a few iterations where Gauss-Newton's ``J'J`` crawls behind a
+    close leader). ``feat`` = (v_min, v_blend, gap smoothing, headway floor).
+    """
+    n, nz = Mx.shape[0], z.shape[0]
+    j = z[:n]
+    x = bx + Mx @ j
+    v = bv + Mv @ j
+    w, dw, ddw = _smax_k(v, feat[0], feat[1])
+    d, dd, ddd = _smax_k(lead - x, 0.0, feat[2])
+    den2 = d * d + feat[3] * feat[3]
+    e = 1.0 / np.sqrt(den2)
+    e3 = e / den2
+    ex = d * dd * e3  # dE/dx (the gap shrinks with x)
+    phi = w * e
+    dv, dx = dw * e, w * ex
+    exx = -(dd * dd + d * ddd) * e3 + 3.0 * (d * dd) ** 2 * e3 / den2
+    bvv, bvx, bxx = psd_2x2(dv * dv + phi * ddw * e, dv * dx + phi * dw * ex, dx * dx + phi * w * exx)
+    J = np.zeros((n, nz))
+    J[:, :n] = s3 * (dv.reshape((n, 1)) * Mv + dx.reshape((n, 1)) * Mx)
+    s33 = s3 * s3
+    cvx = Mv.T @ ((s33 * bvx).reshape((n, 1)) * Mx)
+    C = np.zeros((nz, nz))
+    C[:n, :n] = (
+        Mv.T @ ((s33 * bvv).reshape((n, 1)) * Mv) + cvx + cvx.T + Mx.T @ ((s33 * bxx).reshape((n, 1)) * Mx)
+    )
+    return J, C
+
+
+@njit(cache=True)
+def lon_residual(
+    z: FloatArray, bx: FloatArray, Mx: FloatArray, bv: FloatArray, Mv: FloatArray, lead: FloatArray,
+    s3: float, feat: FloatArray,
+) -> FloatArray:  # fmt: skip
+    n = Mx.shape[0]
+    j = z[:n]
+    return s3 * headway_residual(bx + Mx @ j, bv + Mv @ j, lead, feat[0], feat[1], feat[2], feat[3])
+
+
+@njit(cache=True)
+def lat_residual(z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray) -> FloatArray:
+    """f5's ``sqrt(c5) a sin(psi)`` with ``psi = psi0 + Ml omega``."""
+    return s5a * np.sin(psi0 + Ml @ z)
+
+
+@njit(cache=True)
+def lat_linearise(
+    z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    n = Ml.shape[0]
+    J = (s5a * np.cos(psi0 + Ml @ z)).reshape((n, 1)) * Ml
+    return J, J.T @ J
+
+
+@njit(cache=True)
+def merit(Q: FloatArray, q: FloatArray, lin: FloatArray, z: FloatArray, r: FloatArray) -> float:
+    """The cost up to a constant: ``z'Qz + 2q'z + lin'z + ||r||^2``."""
+    return float(z @ (Q @ z) + 2.0 * (q @ z) + lin @ z + r @ r)
+
+
+@njit(cache=True)
+def gn_qp(
+    Q: FloatArray,
+    q: FloatArray,
+    lin: FloatArray,
+    z: FloatArray,
+    r: FloatArray,
+    J: FloatArray,
+    C: FloatArray,
+    A: FloatArray,
+    lx: FloatArray,
+    la: FloatArray,
+    check_kkt: bool,
+    tol: float,
+) -> tuple[FloatArray, FloatArray, bool]:
+    """The QP of one Gauss-Newton step at ``z`` (H, g), and whether z is already a KKT point.
+
+    The KKT test uses the last QP's multipliers (the constraints are linear and z feasible),
+    so convergence needs no confirming QP.
+    """
+    grad = 2.0 * (Q @ z + q + J.T @ r) + lin
+    done = False
+    if check_kkt:
+        du = grad + lx + A.T @ la
+        done = np.abs(du).max() <= tol * max(1.0, np.abs(grad).max())
+    H = 2.0 * (Q + C)
+    return H, grad - H @ z, done
+
+
+@njit(cache=True)
+def rows_hold(A: FloatArray, z: FloatArray, lba: FloatArray, uba: FloatArray) -> bool:
+    Az = A @ z
+    return bool(np.all(Az >= lba - 1e-9) and np.all(Az <= uba + 1e-9))
+
+
+@njit(cache=True)
+def lat_setup(
+    psi0: float, w: FloatArray, MltMl: FloatArray, Ml_sum: FloatArray, limits: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The lateral QP part in z = omega: Q, q, lba, uba (rows Ml), lbx, ubx.
+
+    ``limits`` = (omega regulariser, psi_max, omega_max).
+    """
+    n = MltMl.shape[0]
+    c4 = w[3] / n
+    Q = c4 * MltMl
+    for i in range(n):
+        Q[i, i] += limits[0] / n
+    pm, om = limits[1], limits[2]
+    return (
+        Q,
+        c4 * psi0 * Ml_sum,
+        np.full(n, -pm - psi0),
+        np.full(n, pm - psi0),
+        np.full(n, -om),
+        np.full(n, om),
+    )
+
+
+@njit(cache=True)
+def lon_finish(
+    z: FloatArray,
+    lam_x: FloatArray,
+    lam_a: FloatArray,
+    idx: IntArray,
+    a0: float,
+    v0: float,
+    y0: float,
+    tau: float,
+    bv: FloatArray,
+    bx: FloatArray,
+    Ma: FloatArray,
+    Mv: FloatArray,
+    Mx: FloatArray,
+    psi0: float,
+    psi: FloatArray,
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
+]:
+    """States of the optimum and its warm start in the multiple-shooting layout.
+
+    Returns x, y, v, a, jerk, slack (points 1..N), and the stage-major primal vector, row
+    multipliers and bound multipliers of the longitudinal NLP (interchangeable with the
+    sqpmethod/IPOPT path's).
+    """
+    n = Ma.shape[0]
+    jerk = z[:n].copy()
+    slack = np.zeros(n)
+    lam_x5 = np.zeros((n, 5))
+    lam_g4 = np.zeros((n, 4))
+    for k in range(idx.shape[0]):
+        slack[idx[k]] = z[n + k]
+        lam_x5[idx[k], 4] = lam_x[n + k]
+        lam_g4[idx[k], 3] = lam_a[2 * n + k]
+    a = a0 + Ma @ jerk
+    v = bv + Mv @ jerk
+    x = bx + Mx @ jerk
+    y = np.empty(n)
+    acc, vp = y0, v0
+    for i in range(n):
+        acc += tau * vp * math.sin(psi0 if i == 0 else psi[i - 1])
+        y[i] = acc
+        vp = v[i]
+    lam_x5[:, 0] = lam_x[:n]
+    lam_x5[:, 2] = lam_a[:n]
+    lam_x5[:, 3] = lam_a[n : 2 * n]
+    primal = np.empty((n, 5))
+    primal[:, 0] = jerk
+    primal[:, 1] = x
+    primal[:, 2] = v
+    primal[:, 3] = a
+    primal[:, 4] = slack
+    return x, y, v, a, jerk, slack, primal.reshape(-1), lam_g4.reshape(-1), lam_x5.reshape(-1)
+
+
+class Residual(Protocol):
+    """The nonlinear residual of a sub-problem: ``r(z)`` and ``(J, curvature)`` at z."""
+
+    def residual(self, z: FloatArray) -> FloatArray: ...
+
+    def linearise(self, z: FloatArray) -> tuple[FloatArray, FloatArray]: ...
+
+
+@dataclass(frozen=True)
+class LonResidual:
+    bx: FloatArray
+    Mx: FloatArray
+    bv: FloatArray
+    Mv: FloatArray
+    lead: FloatArray
+    s3: float
+    feat: FloatArray
+
+    def residual(self, z: FloatArray) -> FloatArray:
+        out: FloatArray = lon_residual(z, self.bx, self.Mx, self.bv, self.Mv, self.lead, self.s3, self.feat)
+        return out
+
+    def linearise(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        out: tuple[FloatArray, FloatArray] = lon_linearise(
+            z, self.bx, self.Mx, self.bv, self.Mv, self.lead, self.s3, self.feat
+        )
+        return out
+
+
+@dataclass(frozen=True)
+class LatResidual:
+    psi0: float
+    Ml: FloatArray
+    s5a: FloatArray
+
+    def residual(self, z: FloatArray) -> FloatArray:
+        out: FloatArray = lat_residual(z, self.psi0, self.Ml, self.s5a)
+        return out
+
+    def linearise(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        out: tuple[FloatArray, FloatArray] = lat_linearise(z, self.psi0, self.Ml, self.s5a)
+        return out
 
 
 @dataclass(frozen=True)
@@ -241,18 +559,12 @@ class GnResult:
     iterations: int
 
 
-def _rows_hold(A: FloatArray, z: FloatArray, lba: FloatArray, uba: FloatArray, tol: float = 1e-9) -> bool:
-    Az = A @ z
-    return bool(np.all(Az >= lba - tol) and np.all(Az <= uba + tol))
-
-
 def gauss_newton(
     qp: DenseQp,
     Q: FloatArray,
     q: FloatArray,
     lin: FloatArray,
-    residual: Callable[[FloatArray], FloatArray] | None,
-    linearise: Callable[[FloatArray], tuple[FloatArray, Callable[[], FloatArray] | None]] | None,
+    nl: Residual | None,
     A: FloatArray,
     lba: FloatArray,
     uba: FloatArray,
@@ -266,39 +578,32 @@ def gauss_newton(
 ) -> GnResult:
     """Gauss-Newton SQP of ``z'Qz + 2q'z + lin'z + ||r(z)||^2`` over linear constraints.
 
-    ``residual(z) -> r`` and ``linearise(z) -> (J, C)`` (both None when there is no nonlinear
-    residual: one QP is then the exact solution); ``C()`` gives the PSD curvature of
-    ``||r||^2 / 2`` to use (None: Gauss-Newton's ``J'J``; the longitudinal problem passes the
-    exact one with its 2x2 blocks clipped to PSD, which converges in a few iterations where
-    Gauss-Newton crawls behind a close leader). Steps that increase the cost are backtracked
-    on the residual alone (every QP solution is feasible and the feasible set convex, so the
-    segment between two iterates is too); a step already below the tolerance is taken whole.
+    ``nl`` is None when there is no nonlinear residual (one QP is then the exact solution).
+    Steps that increase the cost are backtracked on the residual alone (every QP solution is
+    feasible and the feasible set convex, so the segment between two iterates is too); a step
+    already below the tolerance is taken whole, and so is the first step out of an infeasible
+    warm start (it also restores feasibility and may raise the cost: backtracking it only
+    crawled, 1/32 of the way per iteration, 20 iterations measured).
     """
     z = np.clip(z0, lbx, ubx)
     lx, la = lam_x0, lam_a0
-
-    def merit(zz: FloatArray, rr: FloatArray) -> float:
-        return float(zz @ (Q @ zz) + 2.0 * q @ zz + lin @ zz + rr @ rr)
-
-    if residual is None or linearise is None:
+    if nl is None:
         sol = qp.solve(2.0 * Q, 2.0 * q + lin, A, lba, uba, lbx, ubx, lx, la)
         if not sol.ok:
             return GnResult(z, np.zeros_like(z), np.zeros(A.shape[0]), False, "QP: " + sol.status, 1)
         return GnResult(sol.z, sol.lam_x, sol.lam_a, True, "ok", 1)
-    r = residual(z)
-    f = merit(z, r)
+    r = nl.residual(z)
+    f = merit(Q, q, lin, z, r)
     have_qp = False  # lx, la are the multipliers of a QP solved at the current z
     for it in range(1, max_iter + 1):
-        J, curv = linearise(z)
-        grad = 2.0 * (Q @ z + q + J.T @ r) + lin
+        J, C = nl.linearise(z)
         if have_qp and lx is not None and la is not None:
-            # KKT of the NLP at z with the last QP's multipliers (the constraints are
-            # linear and z feasible): converged without solving the confirming QP
-            du = grad + lx + A.T @ la
-            if float(np.abs(du).max()) <= tol * max(1.0, float(np.abs(grad).max())):
+            H, g, done = gn_qp(Q, q, lin, z, r, J, C, A, lx, la, True, tol)
+            if done:
                 return GnResult(z, lx, la, True, "ok", it - 1)
-        H = 2.0 * (Q + (J.T @ J if curv is None else curv()))
-        sol = qp.solve(H, grad - H @ z, A, lba, uba, lbx, ubx, lx, la)
+        else:
+            H, g, _ = gn_qp(Q, q, lin, z, r, J, C, A, z, z, False, tol)
+        sol = qp.solve(H, g, A, lba, uba, lbx, ubx, lx, la)
         if not sol.ok:
             return GnResult(z, np.zeros_like(z), np.zeros(A.shape[0]), False, "QP: " + sol.status, it)
         lx, la = sol.lam_x, sol.lam_a
@@ -306,19 +611,38 @@ def gauss_newton(
         if float(np.abs(step).max()) <= tol * (1.0 + float(np.abs(sol.z).max())):
             return GnResult(sol.z, lx, la, True, "ok", it)
         alpha, z_new = 1.0, sol.z
-        r_new = residual(z_new)
-        f_new = merit(z_new, r_new)
-        # from an infeasible z (a shifted warm start can violate a row) the QP step also
-        # restores feasibility and may raise the cost: backtracking it only crawls (1/32 of
-        # the way per iteration, 20 iterations measured), so it is taken whole, once
-        feasible = it > 1 or _rows_hold(A, z, lba, uba)
+        r_new = nl.residual(z_new)
+        f_new = merit(Q, q, lin, z_new, r_new)
+        feasible = it > 1 or rows_hold(A, z, lba, uba)
         while feasible and f_new > f + 1e-12 * abs(f) and alpha > 1.0 / 32.0:
             alpha *= 0.5
             z_new = z + alpha * step
-            r_new = residual(z_new)
-            f_new = merit(z_new, r_new)
+            r_new = nl.residual(z_new)
+            f_new = merit(Q, q, lin, z_new, r_new)
         z, r, f = z_new, r_new, f_new
         have_qp = alpha == 1.0
     lx = np.zeros_like(z) if lx is None else lx
     la = np.zeros(A.shape[0]) if la is None else la
     return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", max_iter)
+
+
+_COMPILED = [False]
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) every kernel, once per process.
+
+    Every optimiser calls this when built, so no solve (and no cycle budget) pays the ~20 s
+    compile or the ~0.5 s cache load. The solves cover both sub-problems, with and without
+    a leader and a stop cap, so each kernel meets the argument types the solver gives it.
+    """
+    if _COMPILED[0]:
+        return
+    _COMPILED[0] = True
+    from yieldpred_ros.core.trajectory.optimizer import OptimizerConfig, ProblemInput, TrajectoryOptimizer
+
+    opt = TrajectoryOptimizer(OptimizerConfig(horizon_steps=5))
+    w = np.ones(6)
+    lead = np.arange(1.0, 6.0) + 10.0
+    first = opt.solve(ProblemInput(-30.0, 0.0, 10.0, 0.0, 0.01, 15.0, w, lead, -5.0, 5, True))
+    opt.solve(ProblemInput(-29.0, 0.0, 10.0, 0.0, 0.01, 15.0, w), first.warm.shifted(1, 5))

@@ -54,11 +54,14 @@ import numpy as np
 from yieldpred_ros.core.errors import ConfigError
 from yieldpred_ros.core.trajectory.condensed import (
     DenseQp,
+    LatResidual,
+    LonResidual,
     gauss_newton,
-    headway_derivatives,
-    headway_residual,
-    psd_2x2,
+    lat_setup,
+    lon_finish,
+    lon_setup,
     single_threaded_blas,
+    warm_up,
 )
 from yieldpred_ros.core.trajectory.features import (
     NO_LEADER_REAR_M,
@@ -367,8 +370,13 @@ class TrajectoryOptimizer:
         self._MltMl = self._Ml.T @ self._Ml
         self._Ml_sum = self._Ml.sum(axis=0)
         self._eye = np.eye(n)
-        self._maxij = np.maximum.outer(np.arange(n), np.arange(n))
+        fc = cfg.features
+        self._feat = np.array([fc.v_min_mps, fc.v_blend_mps, fc.gap_smoothing_m, fc.headway_floor_m])
+        limits = (cfg.jerk_regulariser, cfg.cap_penalty, cfg.a_min_mps2, cfg.a_max_mps2, cfg.jerk_max_mps3)
+        self._limits = np.array([*limits, NO_CAP_M])
+        self._lat_limits = np.array([cfg.omega_regulariser, cfg.psi_max_rad, cfg.omega_max_radps])
         self.qp = DenseQp(cfg.solver.dense_qpsol)
+        warm_up()  # the condensed kernels, once per process
         self._nlp_built = False
         if cfg.solver.method != "condensed":
             self._build_nlps(cfg.solver)
@@ -457,7 +465,7 @@ class TrajectoryOptimizer:
     def _lead(self, inp: ProblemInput) -> tuple[float, FloatArray]:
         if inp.lead_rear is None:
             return 0.0, np.full(self.n, NO_LEADER_REAR_M)
-        return 1.0, np.asarray(inp.lead_rear, dtype=np.float64)
+        return 1.0, np.ascontiguousarray(inp.lead_rear, dtype=np.float64)  # kernels take C arrays
 
     def full_cost(self, traj: dict[str, FloatArray], inp: ProblemInput) -> tuple[float, FloatArray]:
         """Objective of problem (2) and the six features of a trajectory at points 1..N.
@@ -643,41 +651,27 @@ class TrajectoryOptimizer:
         else:
             a_fix = _released_accel(a0, n, cfg)
         Ml = self._Ml
-        c4, c5, cw = w[3] / n, w[4] / n, cfg.omega_regulariser / n
-        Ql = c4 * self._MltMl + cw * self._eye
-        ql = c4 * psi0 * self._Ml_sum
-        s5 = math.sqrt(c5)
-
-        def lat_res(z: FloatArray) -> FloatArray:
-            out: FloatArray = s5 * a_fix * np.sin(psi0 + Ml @ z)
-            return out
-
-        def lat_lin(z: FloatArray) -> tuple[FloatArray, None]:
-            return (s5 * a_fix * np.cos(psi0 + Ml @ z))[:, None] * Ml, None
-
+        Ql, ql, lba_l, uba_l, lbx_l, ubx_l = lat_setup(psi0, w, self._MltMl, self._Ml_sum, self._lat_limits)
+        c5 = w[4] / n
         has_lat_nl = c5 > 0.0 and bool(np.any(a_fix != 0.0))
         lam_x0: FloatArray | None = None
         lam_a0: FloatArray | None = None
         if lat_w is not None:
-            lw = lat_w[0].reshape(n, self.LAT_W)
-            om0 = lw[:, 0].copy()
-            llx = lat_w[2].reshape(n, self.LAT_W)
-            lam_x0, lam_a0 = llx[:, 0].copy(), llx[:, 1].copy()
+            om0 = lat_w[0][0 :: self.LAT_W].copy()
+            lam_x0, lam_a0 = lat_w[2][0 :: self.LAT_W].copy(), lat_w[2][1 :: self.LAT_W].copy()
         else:
             om0 = np.zeros(n)
-        pm, om = cfg.psi_max_rad, cfg.omega_max_radps
         lat = gauss_newton(
             self.qp,
             Ql,
             ql,
             np.zeros(n),
-            lat_res if has_lat_nl else None,
-            lat_lin if has_lat_nl else None,
+            LatResidual(psi0, Ml, math.sqrt(c5) * a_fix) if has_lat_nl else None,
             Ml,
-            np.full(n, -pm - psi0),
-            np.full(n, pm - psi0),
-            np.full(n, -om),
-            np.full(n, om),
+            lba_l,
+            uba_l,
+            lbx_l,
+            ubx_l,
             om0,
             lam_x0,
             lam_a0,
@@ -688,78 +682,16 @@ class TrajectoryOptimizer:
         psi = psi0 + Ml @ omega
 
         # 2. longitudinal: z = (jerk, slack of the capped points)
-        psi_prev = np.concatenate([[psi0], psi[:-1]])
-        c = np.cos(psi_prev)
         has, lead = self._lead(inp)
         mask, cap = self._mask_cap(inp)
-        idx = np.flatnonzero(cap < NO_CAP_M)
-        K = len(idx)
-        nz = n + K
         Ma, Mv = self._Ma, self._Mv
-        Mx = tau * np.cumsum(c[:, None] * self._ShMv, axis=0)
-        ba = np.full(n, a0)
-        bv = v0 + tau * a0 * self._k
-        bvp = np.concatenate([[v0], bv[:-1]])
-        bx = inp.x0 + tau * np.cumsum(c * bvp)
-        c1 = w[0] / n
-        ca_ = (w[1] + w[4] * np.sin(psi) ** 2) / n
-        c6 = w[5] * mask / max(float(np.sum(mask)), 1.0)
-        cj, cs = cfg.jerk_regulariser / n, cfg.cap_penalty / n
-        Q = np.zeros((nz, nz))
-        # Ma' diag(ca) Ma [i, k] = tau^2 sum_{m >= max(i, k)} ca_m (Ma is tau * lower ones)
-        tail = np.cumsum(ca_[::-1])[::-1]
-        Qjj = c1 * self._MvtMv + (tau * tau) * tail[self._maxij] + cj * self._eye
-        qj = c1 * (Mv.T @ (bv - inp.v_lim)) + (tau * a0) * tail
-        if w[5] > 0.0 and mask.any():
-            Qjj += Mx.T @ (c6[:, None] * Mx)
-            qj += Mx.T @ (c6 * (bx - inp.x_queue))
-        Q[:n, :n] = Qjj
-        q = np.zeros(nz)
-        q[:n] = qj
-        lin = np.zeros(nz)
-        if K:
-            Q[n:, n:] = cs * np.eye(K)
-            lin[n:] = cs
+        Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx = lon_setup(
+            float(inp.x0), v0, a0, float(inp.v_lim), w, psi0, psi, mask, cap, float(inp.x_queue), tau,
+            Ma, Mv, self._ShMv, self._MvtMv, self._limits,
+        )  # fmt: skip
         s3 = math.sqrt(w[2] / n) * has
-        fcfg = cfg.features
-
-        def lon_res(z: FloatArray) -> FloatArray:
-            j = z[:n]
-            return s3 * headway_residual(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
-
-        def lon_lin(z: FloatArray) -> tuple[FloatArray, Callable[[], FloatArray]]:
-            j = z[:n]
-            phi, dv, dx, hs = headway_derivatives(bx + Mx @ j, bv + Mv @ j, lead, fcfg)
-            assert hs is not None
-            J = np.zeros((n, nz))
-            J[:, :n] = s3 * (dv[:, None] * Mv + dx[:, None] * Mx)
-
-            def curv() -> FloatArray:
-                # per point, in (v_i, x_i): grad grad' + phi hess, clipped to PSD, times s3^2
-                bvv, bvx, bxx = psd_2x2(dv * dv + phi * hs[0], dv * dx + phi * hs[1], dx * dx + phi * hs[2])
-                s33 = s3 * s3
-                cvx = Mv.T @ ((s33 * bvx)[:, None] * Mx)
-                out = np.zeros((nz, nz))
-                cvv = Mv.T @ ((s33 * bvv)[:, None] * Mv)
-                out[:n, :n] = cvv + cvx + cvx.T + Mx.T @ ((s33 * bxx)[:, None] * Mx)
-                return out
-
-            return J, curv
-
-        A = np.zeros((2 * n + K, nz))
-        A[:n, :n] = Mv
-        A[n : 2 * n, :n] = Ma
-        inf = 1e20
-        lba = np.concatenate([-bv, cfg.a_min_mps2 - ba, np.full(K, -inf)])
-        uba = np.concatenate([np.full(n, inf), cfg.a_max_mps2 - ba, cap[idx] - bx[idx]])
-        if K:
-            A[2 * n :, :n] = Mx[idx]
-            A[2 * n :, n:] = -np.eye(K)
-        jm = cfg.jerk_max_mps3
-        lbx = np.concatenate([np.full(n, -jm), np.zeros(K)])
-        ubx = np.concatenate([np.full(n, jm), np.full(K, inf)])
         if lon_w is not None:
-            j0 = lon_w[0].reshape(n, self.LON_W)[:, 0].copy()
+            j0 = lon_w[0][0 :: self.LON_W].copy()
             lx = lon_w[2].reshape(n, self.LON_W)
             lg = lon_w[1].reshape(n, self.LON_G)
             lam_x0_lon: FloatArray | None = np.concatenate([lx[:, 0], lx[idx, 4]])
@@ -774,8 +706,7 @@ class TrajectoryOptimizer:
             Q,
             q,
             lin,
-            lon_res if s3 > 0.0 else None,
-            lon_lin if s3 > 0.0 else None,
+            LonResidual(bx, Mx, bv, Mv, lead, s3, self._feat) if s3 > 0.0 else None,
             A,
             lba,
             uba,
@@ -787,35 +718,17 @@ class TrajectoryOptimizer:
             st_cfg.max_iter,
             st_cfg.tol,
         )
-        jerk = lon.z[:n]
-        slack = np.zeros(n)
-        slack[idx] = lon.z[n:]
-        a = ba + Ma @ jerk
-        v = bv + Mv @ jerk
-        x = bx + Mx @ jerk
-        v_prev = np.concatenate([[v0], v[:-1]])
-        y = inp.y0 + np.cumsum(tau * v_prev * np.sin(psi_prev))
+        x, y, v, a, jerk, slack, primal, lam_g_lon, lam_x_lon = lon_finish(
+            lon.z, lon.lam_x, lon.lam_a, idx, a0, v0, float(inp.y0), tau, bv, bx, Ma, Mv, Mx, psi0, psi
+        )
         dt = time.perf_counter() - t0
         traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
-        # warm start in the multiple-shooting layout (interchangeable with _solve_nlp's)
-        lam_x_lon = np.zeros((n, self.LON_W))
-        lam_x_lon[:, 0] = lon.lam_x[:n]
-        lam_x_lon[:, 2] = lon.lam_a[:n]
-        lam_x_lon[:, 3] = lon.lam_a[n : 2 * n]
-        lam_x_lon[idx, 4] = lon.lam_x[n:]
-        lam_g_lon = np.zeros((n, self.LON_G))
-        lam_g_lon[idx, 3] = lon.lam_a[2 * n :]
+        lat_primal = np.empty((n, 2))
+        lat_primal[:, 0], lat_primal[:, 1] = omega, psi
+        lat_lam = np.empty((n, 2))
+        lat_lam[:, 0], lat_lam[:, 1] = lat.lam_x, lat.lam_a
         warm_out = WarmStart(
-            (
-                np.column_stack([jerk, x, v, a, slack]).reshape(-1),
-                lam_g_lon.reshape(-1),
-                lam_x_lon.reshape(-1),
-            ),
-            (
-                np.column_stack([omega, psi]).reshape(-1),
-                np.zeros(n),
-                np.column_stack([lat.lam_x, lat.lam_a]).reshape(-1),
-            ),
+            (primal, lam_g_lon, lam_x_lon), (lat_primal.reshape(-1), np.zeros(n), lat_lam.reshape(-1))
         )
         success = lat.ok and lon.ok
         status = "ok" if success else (lon.status if not lon.ok else "lateral: " + lat.status)
