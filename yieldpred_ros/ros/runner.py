@@ -9,6 +9,7 @@ printed as one sentence and the process exits with code 1, without a trace.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -56,6 +57,18 @@ def ros_args(
         args += ["-r", f"__ns:={ns}"]
     args += list(extra)
     return args
+
+
+def freeze_startup_heap() -> None:
+    """Move everything alive after start-up out of the garbage collector's reach.
+
+    The imports (numpy, scipy, pgmpy, CasADi) leave ~150k tracked objects that never die; a
+    full collection walks them all and stalled a 10 Hz callback by 35-65 ms a few times a
+    minute (measured in the node process: the p99 of tools/bench_nodes.py). Frozen, they are
+    never scanned again; only objects created while running are.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def spin_nodes(
@@ -114,6 +127,7 @@ def spin_nodes(
             executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             executor.add_node(node)
+        freeze_startup_heap()
         if on_started is not None:
             on_started(nodes)
         with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
