@@ -66,6 +66,22 @@ def test_episodes_threshold_rule_boundary() -> None:
     assert e.yellow_start_s == pytest.approx(ONSET) and e.yellow_end_s == pytest.approx(ONSET + YELLOW)
 
 
+def test_episodes_creeping_to_the_bar_then_waiting_out_the_red_is_stop() -> None:
+    """1.5 m before the bar and still rolling at yellow end, then standing 1 m before it
+    through the red and crossing on green: the threshold rule alone says PASS."""
+    tr = track(5.0, 40.0, 1.5 + 3.5, 1.0)  # 1 m/s: 1.5 m left at yellow end
+    d, v, t = tr.columns["distance_to_stop_bar_m"], tr.columns["speed_mps"], tr.t
+    y_end, green = ONSET + YELLOW, ONSET + YELLOW + RED
+    waiting = (t >= y_end + 0.5) & (t < green)
+    d[waiting], v[waiting] = 1.0, 0.0
+    d[t >= green] = 1.0 - 2.0 * (t[t >= green] - green)  # crosses on green
+    v[t >= green] = 2.0
+    assert one(tr) == ([Intention.STOP], {})
+    assert one(tr, EpisodeConfig(stopped_upstream_is_stop=False)) == ([Intention.PASS], {})
+    # rolling through the bar in the red without stopping stays PASS (a red runner)
+    assert one(track(5.0, 16.0, 1.5 + 3.5, 1.0)) == ([Intention.PASS], {})
+
+
 def test_episodes_track_starting_at_onset_counts_but_later_entry_does_not() -> None:
     assert one(track(10.1, 16.0, 50.0, 10.0)) == ([Intention.STOP], {})  # first row 0.05 s after onset
     assert one(track(10.3, 16.0, 50.0, 10.0)) == ([], {"entered the approach during yellow": 1})

@@ -25,7 +25,7 @@ from yieldpred_ros.core.tracks import (
     YellowEpisode,
     is_test_vehicle,
 )
-from yieldpred_ros.core.types import ApproachState, Intention, Movement, PhaseState
+from yieldpred_ros.core.types import ApproachState, FloatArray, Intention, Movement, PhaseState
 
 _IDENTITY_INT = ("vehicle_id", "intersection_id", "direction", "movement", "signal_group")
 _YELLOW = np.array([int(p) for p in PhaseState if p.is_yellow], dtype=np.int64)
@@ -181,8 +181,11 @@ class EpisodeConfig:
     """Shorter yellows are not real onsets (US yellows last >= 3 s) but phases truncated where
     the recording or the signal log begins; their 'onset' is not the signal's."""
     stopped_upstream_is_stop: bool = True
-    """Also label STOP a vehicle standing still upstream of the bar at yellow end even within
-    the threshold (it stopped at the bar; the paper's rule alone would call it PASS)."""
+    """Also label STOP a vehicle within the threshold that stands still upstream of the bar at
+    yellow end or comes to a standstill there before crossing it (it stopped at the bar; the
+    paper's rule alone calls it PASS). On the simulated corridor this relabels 25 of 215
+    PASS episodes of seed 2 (26 of 219 of seed 1), all creeping to ~1 m before the bar during
+    the yellow and waiting out the red."""
     stopped_speed_mps: float = 0.5
     """At or below this speed at yellow end a vehicle counts as standing still."""
 
@@ -335,7 +338,7 @@ def _episode(tr: ApproachTrack, r0: int, r1: int, cfg: EpisodeConfig) -> YellowE
         return "track ends upstream of the stop bar before the yellow does"
 
     stop = d_end > cfg.label_threshold_m or (
-        cfg.stopped_upstream_is_stop and d_end > 0.0 and v_end <= cfg.stopped_speed_mps
+        cfg.stopped_upstream_is_stop and d_end > 0.0 and _stops_before_crossing(t, d, v, y_end, v_end, cfg)
     )
     return YellowEpisode(
         track=tr,
@@ -345,6 +348,19 @@ def _episode(tr: ApproachTrack, r0: int, r1: int, cfg: EpisodeConfig) -> YellowE
         label=Intention.STOP if stop else Intention.PASS,
         distance_at_yellow_end_m=d_end,
     )
+
+
+def _stops_before_crossing(
+    t: FloatArray, d: FloatArray, v: FloatArray, y_end: float, v_end: float, cfg: EpisodeConfig
+) -> bool:
+    """Standing still upstream of the bar at yellow end, or coming to a standstill after it
+    before crossing the bar (a vehicle creeping up to the line then waiting out the red)."""
+    if v_end <= cfg.stopped_speed_mps:
+        return True
+    after = t >= y_end - _EPS_S
+    crossed = np.flatnonzero(after & (d <= 0.0))
+    until = float(t[crossed[0]]) if len(crossed) else math.inf
+    return bool(np.any(after & (t < until) & (d > 0.0) & (v <= cfg.stopped_speed_mps)))
 
 
 def _red_end(tr: ApproachTrack, y_end: float) -> float:
