@@ -1,4 +1,4 @@
-"""Condensed (single-shooting) form of the optimiser's two sub-problems, solved in numpy.
+"""Condensed (single-shooting) form of the optimiser's two sub-problems, and its solver.
 
 With the heading fixed the longitudinal dynamics are linear, so the states are affine in the
 jerk given the initial state::
@@ -25,6 +25,11 @@ mean 130 us; the same DAQP through CasADi's ``conic`` median ~850 us on the hard
 interface copies and re-creates the workspace per call), identical solutions and
 multipliers. Earlier, on cold QPs via ``conic``: proxqp objective off by up to 1.8e-2 at
 default tolerances, qrqp and osqp 8-10 failures of 188, highs > 60 s for the set.
+
+The arithmetic around the QPs (set-up, linearisation, residuals, warm-start layout) runs in
+numba kernels, one call per step, and the SQP loop in Python: in numpy the same solve was ~100
+array calls of a few us each (warm-started median 0.63 ms; 0.41 ms with the kernels, most of
+the rest is now DAQP itself).
 
 Multipliers are reported in the layout of the uncondensed (multiple-shooting) NLPs (bounds of
 ``v``, ``a`` as the rows' multipliers), so warm starts are interchangeable between the paths.
