@@ -342,6 +342,25 @@ class _Nlp:
         )
 
 
+def _solution(
+    states: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    lat: tuple[bool, str],
+    lon: tuple[bool, str],
+    finite: bool,
+    iterations: int,
+    dt: float,
+    warm: WarmStart,
+    cost: Callable[[], tuple[float, FloatArray]],
+) -> Solution:
+    """A Solution from both sub-problems' outcomes; the longitudinal failure is named first."""
+    success = lat[0] and lon[0]
+    status = "ok" if success else (lon[1] if not lon[0] else "lateral: " + lat[1])
+    if not finite:
+        success, status = False, "non-finite solution"
+    x, y, v, a, psi = states
+    return Solution(x, y, v, a, psi, success, status, iterations, dt, warm, cost)
+
+
 class TrajectoryOptimizer:
     """Problem (2), split in a lateral and a longitudinal NLP built once; see module docstring."""
 
@@ -583,23 +602,11 @@ class TrajectoryOptimizer:
         dt = time.perf_counter() - t0
         traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
         obj, f = self.full_cost(traj, inp)
-        success = ok_lat and ok_lon
-        status = "ok" if success else (st_lon if not ok_lon else "lateral: " + st_lat)
-        if not (np.all(np.isfinite(lon[0])) and np.all(np.isfinite(lat[0])) and math.isfinite(obj)):
-            success, status = False, "non-finite solution"
-        return Solution(
-            x=x,
-            y=y,
-            v=v,
-            a=a,
-            psi=psi,
-            success=success,
-            status=status,
-            iterations=it_lat + it_lon,
-            solve_time_s=dt,
-            warm=WarmStart(lon, lat),
-            cost=lambda: (obj, f),
-        )
+        finite = bool(np.all(np.isfinite(lon[0])) and np.all(np.isfinite(lat[0])) and math.isfinite(obj))
+        return _solution(
+            (x, y, v, a, psi), (ok_lat, st_lat), (ok_lon, st_lon), finite, it_lat + it_lon, dt,
+            WarmStart(lon, lat), lambda: (obj, f),
+        )  # fmt: skip
 
     def _cold_lon(self, x0: float, v0: float, a0: float, psi_prev: FloatArray) -> FloatArray:
         """Cold start: ``a0`` released to 0 at the jerk bound, speed floored at 0."""
@@ -730,21 +737,9 @@ class TrajectoryOptimizer:
         warm_out = WarmStart(
             (primal, lam_g_lon, lam_x_lon), (lat_primal.reshape(-1), np.zeros(n), lat_lam.reshape(-1))
         )
-        success = lat.ok and lon.ok
-        status = "ok" if success else (lon.status if not lon.ok else "lateral: " + lat.status)
         # finite states and (validated, finite) weights give a finite objective
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi))):
-            success, status = False, "non-finite solution"
-        return Solution(
-            x=x,
-            y=y,
-            v=v,
-            a=a,
-            psi=psi,
-            success=success,
-            status=status,
-            iterations=lat.iterations + lon.iterations,
-            solve_time_s=dt,
-            warm=warm_out,
-            cost=lambda: self.full_cost(traj, inp),
-        )
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi)))
+        return _solution(
+            (x, y, v, a, psi), (lat.ok, lat.status), (lon.ok, lon.status), finite,
+            lat.iterations + lon.iterations, dt, warm_out, lambda: self.full_cost(traj, inp),
+        )  # fmt: skip
