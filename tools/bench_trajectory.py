@@ -2,36 +2,18 @@
 """Benchmark of the trajectory stage (not a test): solver speed, training time, predictor cycle, ADE.
 
 Figures printed (and written as JSON with --out):
-  * solve: median/p95 ms of the fast path (condensed Gauss-Newton SQP in numpy, active-set guess
-    + DAQP), cold and warm started, vs IPOPT on the uncondensed multiple-shooting problems, and
+  * solve: median/p95 ms of the fast path (condensed Gauss-Newton SQP: numba kernels around
+    DAQP), cold and warm started, vs IPOPT on the uncondensed multiple-shooting problems, and
     the largest relative objective difference;
   * train: IRL on ``--train-trajectories`` synthetic yellow trajectories (half pass, half stop);
-  * cycle: one predictor cycle for ``--vehicles`` vehicles x 2 modes (a yellow on many approaches);
+  * cycle: one predictor cycle for ``--vehicles`` vehicles x 2 modes (a yellow on many
+    approaches), lambda updated for every vehicle;
   * eval: rolling V-B ADE vs constant velocity on a test scene of a different seed.
 
-Figures (2-core box shared with other jobs, ``.venv/bin/python tools/bench_trajectory.py --skip
-eval``), commit 16656f4 (condensed) vs 502de82 (multiple-shooting sqpmethod + qrqp, re-measured
-the same day; its earlier quieter-box figures were 0.70 / 1.74 ms, cycle 0.95 / 1.11 s):
-
-  ==========================  ===========  ===========
-  figure                      502de82      16656f4
-  ==========================  ===========  ===========
-  warm solve median           0.83 ms      0.85 ms
-  cold solve median           1.77 ms      1.45 ms
-  IPOPT median / ratio        5.8 ms 7.0x  5.4 ms 6.3x
-  max rel. objective diff     2.8e-4       9.1e-6
-  failed fast solves          7            0
-  cycle 200 veh., cold/warm   1.40/1.49 s  0.70/0.81 s
-  IRL training (60 traj.)     16.3 s       9.7 s
-  ==========================  ===========  ===========
-
-With lambda updated for every vehicle every cycle again (2939981: 114 lambda updates instead of
-57, see ``DriverLambdaConfig.update_period_s``) the cycle measured 0.67 / 0.72 s
-(``--skip eval train solve``, default weights).
-(the 2.8e-4 was IPOPT's bound relaxation of the slacks, counted by the linear penalty; the
-objective now clips them.) Targets not met: 10x IPOPT and a 0.3 s cycle. A condensed solve is
-~2 QPs of which ~90 % are solved by the active-set guess (one KKT solve), so the time is now
-numpy call overhead (~150 small calls per solve, several us each on this box), not the QP.
+The README's Results section has the figures of the last ``make bench``. History on this kind of
+machine (warm median / vs IPOPT / 200-vehicle cycle): multiple-shooting sqpmethod + qrqp 0.83 ms
+/ 7.0x / 1.49 s; condensed in numpy with an active-set guess 0.86 ms / 6.5x / 0.92 s; DAQP for
+every QP 0.63 ms / 8.6x / 0.52 s; numba kernels 0.41 ms / 12.7x / 0.38 s (git log has each).
 """
 
 from __future__ import annotations
