@@ -10,17 +10,19 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
-from yieldpred_ros import conversions
+from yieldpred_ros import cdr, conversions
 from yieldpred_ros.core.errors import ModelFileError, YieldpredError
+from yieldpred_ros.core.types import IntentionSource
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
 from yieldpred_ros.ros.params import ParamGuard, ParamSpec, common_specs, declare
@@ -81,16 +83,31 @@ class IntentionNode(Node):
         self._diag.gauge("model", f"{path} (version {self._version})")
         self._last_stamp = -math.inf
         self._pub = self.create_publisher(self._types.IntentionArray, topics.INTENTIONS, qos.INTENTIONS_QOS)
+        # raw: read in bulk into the model's columns (conversions.approach_states_columns_from_cdr)
         self.create_subscription(
-            self._types.ApproachStateArray, topics.APPROACH_STATES, self._on_states, qos.APPROACH_STATES_QOS
+            self._types.ApproachStateArray,
+            topics.APPROACH_STATES,
+            self._on_states,
+            qos.APPROACH_STATES_QOS,
+            raw=True,
         )
 
+    def _columns(self, data: bytes) -> tuple[float, dict[str, np.ndarray]]:
+        """Stamp and state columns of serialised ApproachStateArray ``data``: read in bulk when
+        it is plain little-endian CDR (what rmw_fastrtps sends), else through rclpy."""
+        if cdr.is_plain_le(data):
+            return conversions.approach_states_columns_from_cdr(data)
+        stamp, states = conversions.approach_states_from_msg(
+            deserialize_message(data, self._types.ApproachStateArray)
+        )
+        return stamp, conversions.state_columns(states)
+
     @diag.guarded
-    def _on_states(self, msg: Any) -> None:
+    def _on_states(self, data: bytes) -> None:
         t0 = time.perf_counter()
         self._diag.tick(topics.APPROACH_STATES)
         try:
-            stamp, states = conversions.approach_states_from_msg(msg)
+            stamp, columns = self._columns(data)
         except (YieldpredError, ValueError) as exc:
             self._diag.issue("undecodable approach states", str(exc))
             return
@@ -102,22 +119,39 @@ class IntentionNode(Node):
             )
             return
         self._last_stamp = stamp
+        vehicle_id = columns["vehicle_id"]
         try:
-            estimates = self._model.predict(states)
+            # the columns path of IntentionModel.predict: the same numbers, no per-state objects
+            out = self._model.predict_arrays(columns, vehicle_id)
         except Exception as exc:  # a model bug on odd input must not kill the node
             self._diag.issue("prediction failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
             return
-        out = conversions.intentions_to_msg(
-            stamp, estimates, self._types, self._version, str(self._params.values["frame_id"])
+        data_out = conversions.intentions_to_cdr(
+            stamp,
+            vehicle_id,
+            columns,
+            out.p_pass,
+            out.source,
+            out.reason,
+            self._version,
+            str(self._params.values["frame_id"]),
         )
-        self._pub.publish(out)
-        self._report(estimates)
+        self._pub.publish(data_out)
+        self._report(out.source)
         self._diag.cycle("intention", time.perf_counter() - t0)
 
-    def _report(self, estimates: Sequence[Any]) -> None:
-        sources: Mapping[Any, int] = Counter(getattr(e.source, "name", str(e.source)) for e in estimates)
-        self._diag.gauge("vehicles", len(estimates))
+    def _report(self, source: np.ndarray) -> None:
+        values, counts = np.unique(np.asarray(source, dtype=np.int64), return_counts=True)
+        sources = {_source_name(int(v)): int(c) for v, c in zip(values, counts, strict=True)}
+        self._diag.gauge("vehicles", int(np.shape(source)[0]))
         self._diag.gauge("by source", ", ".join(f"{k}: {v}" for k, v in sorted(sources.items())) or "-")
+
+
+def _source_name(value: int) -> str:
+    try:
+        return IntentionSource(value).name
+    except ValueError:
+        return str(value)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

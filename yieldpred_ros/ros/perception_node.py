@@ -21,8 +21,9 @@ from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
-from yieldpred_ros import conversions
+from yieldpred_ros import cdr, conversions
 from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig, reason_category
 from yieldpred_ros.core.errors import YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
@@ -140,6 +141,7 @@ class PerceptionInputNode(Node):
             self._on_tracked,
             in_qos,
             event_callbacks=events,
+            raw=True,  # read in bulk by conversions.tracked_frame_from_cdr
         )
         self.create_subscription(
             self._types.SignalPhaseAndTiming, topics.SPAT, self._on_spat, qos.SPAT_QOS, event_callbacks=events
@@ -203,11 +205,18 @@ class PerceptionInputNode(Node):
             self._spat.add(snap)
             self._drain()
 
+    def _tracked_frame(self, data: bytes) -> TrackedObjectFrame:
+        """The frame in serialised TrackedObjectArray ``data``: read in bulk when it is plain
+        little-endian CDR (what rmw_fastrtps sends), else through rclpy."""
+        if cdr.is_plain_le(data):
+            return conversions.tracked_frame_from_cdr(data)
+        return conversions.tracked_frame_from_msg(deserialize_message(data, self._types.TrackedObjectArray))
+
     @diag.guarded
-    def _on_tracked(self, msg: Any) -> None:
+    def _on_tracked(self, data: bytes) -> None:
         self._diag.tick(topics.TRACKED_OBJECTS)
         try:
-            frame = conversions.tracked_frame_from_msg(msg)
+            frame = self._tracked_frame(data)
         except (YieldpredError, ValueError) as exc:
             self._diag.issue("undecodable tracked objects", str(exc))
             return
@@ -253,13 +262,9 @@ class PerceptionInputNode(Node):
         t0 = time.perf_counter()
         if self._associator is None:
             return
-        assoc = self._associator.associate(frame, self._spat.at(frame.stamp_s))
-        out = conversions.approach_states_to_msg(
-            frame.stamp_s,
-            assoc.states,
-            self._types,
-            assoc.unassociated_ids,
-            str(self._params.values["frame_id"]),
+        assoc = self._associator.associate_columns(frame, self._spat.at(frame.stamp_s))
+        out = conversions.approach_states_to_cdr(
+            frame.stamp_s, assoc.columns, assoc.unassociated_ids, str(self._params.values["frame_id"])
         )
         self._pub.publish(out)
         self._report(assoc, len(frame.objects))
@@ -268,7 +273,7 @@ class PerceptionInputNode(Node):
     def _report(self, assoc: Any, n_objects: int) -> None:
         d = self._diag
         d.gauge("objects in last frame", n_objects)
-        d.gauge("vehicles tracked", len(assoc.states))
+        d.gauge("vehicles tracked", len(assoc))
         d.gauge("unassociated objects", len(assoc.unassociated_ids))
         by_reason = Counter(reason_category(r) for r in assoc.reasons.values())
         d.gauge("unassociated by reason", ", ".join(f"{k}: {v}" for k, v in sorted(by_reason.items())) or "-")

@@ -1,0 +1,163 @@
+"""The bulk CDR paths of the 10 Hz topics give exactly what the per-message paths give.
+
+The nodes publish ``approach_states_to_cdr`` / ``intentions_to_cdr`` bytes and read raw
+``tracked_frame_from_cdr`` / ``approach_states_columns_from_cdr``; every other reader (the
+trajectory node, recorders, CAVs) deserialises those bytes normally. So: the bytes must equal
+rosbags' serialisation of the message the ``*_to_msg`` function builds, and decoding must give
+the numbers ``*_from_msg`` gives -- on a frame with every kind of vehicle (yellow, green, red,
+past the bar, off the map, malformed, odd object classes) and header lengths that shift the
+alignment of every element.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from yieldpred_ros import cdr
+from yieldpred_ros import conversions as conv
+from yieldpred_ros.core.association import ApproachAssociator
+from yieldpred_ros.core.geometry import Approach, IntersectionMap
+from yieldpred_ros.core.intention import IntentionModel
+from yieldpred_ros.core.types import (
+    MovementState,
+    PhaseState,
+    SpatSnapshot,
+    TrackedObject,
+    TrackedObjectFrame,
+)
+from yieldpred_ros.data.typestore import yieldpred_typestore
+
+MODEL = Path(__file__).resolve().parents[2] / "config" / "models" / "intention.json"
+STAMP = 1118846980.3
+STORE = yieldpred_typestore()
+TYPES = conv.typestore_namespace(STORE)
+FRAME_IDS = ["", "m", "map", "abc", "abcdefg"]  # shift every later field through 0..7 mod 8
+
+
+def _map() -> IntersectionMap:
+    return IntersectionMap(
+        (
+            Approach(1, 1, 1, ((0.0, 5.4), (0.0, -5.4)), 15.6, lane_count=3, upstream_length_m=200.0),
+            Approach(1, 3, 1, ((30.0, -5.4), (30.0, 5.4)), 15.6, lane_count=3, upstream_length_m=200.0),
+        )
+    )
+
+
+def _spat(stamp: float, phase: PhaseState) -> SpatSnapshot:
+    return SpatSnapshot(
+        stamp,
+        1,
+        (MovementState(11, phase, 1.0, 2.5, 2.5), MovementState(31, PhaseState.STOP_AND_REMAIN, 4.0)),
+    )
+
+
+def _frame(n: int) -> TrackedObjectFrame:
+    rng = np.random.default_rng(n)
+    objs = []
+    for k in range(n):
+        lane = k % 3
+        objs.append(
+            TrackedObject(
+                k + 1,
+                float(-150.0 + 160.0 * rng.random()),  # some past the bar
+                3.6 - 3.6 * lane,
+                float(rng.normal(0.0, 0.05)),
+                float(rng.uniform(0.0, 15.0)),
+                float(rng.normal(0.0, 1.0)),
+                float(rng.uniform(3.5, 12.0)),  # not exact in float32
+                1.8,
+                int(k % 5),  # 4 is no ObjectClass
+                int(k % 4),
+            )
+        )
+    if n > 6:
+        objs[1] = TrackedObject(900, math.nan, 0.0, 0.0, 5.0, 0.0, 4.5, 1.8)
+        objs[2] = TrackedObject(901, 60.0, 3.6, math.pi, 8.0, 0.0, 4.5, 1.8)  # westbound
+        objs[3] = TrackedObject(902, -20.0, 50.0, 0.0, 8.0, 0.0, 4.5, 1.8)  # off the map
+        objs[4] = TrackedObject(2**32 - 1, -30.0, 0.0, 0.0, 8.0, 0.0, 4.5, 1.8)
+    return TrackedObjectFrame(STAMP, tuple(objs))
+
+
+def _same(a: object, b: object) -> bool:
+    return repr(a) == repr(b)  # float repr is exact, and nan == nan
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 40])
+def test_tracked_frame_from_cdr(n: int, frame_id: str) -> None:
+    frame = _frame(n)
+    data = bytes(
+        STORE.serialize_cdr(
+            conv.tracked_frame_to_msg(frame, TYPES, frame_id), TYPES.TrackedObjectArray.__msgtype__
+        )
+    )
+    ref = conv.tracked_frame_from_msg(STORE.deserialize_cdr(data, TYPES.TrackedObjectArray.__msgtype__))
+    assert _same(conv.tracked_frame_from_cdr(data), ref)
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 40])
+@pytest.mark.parametrize("phase", [PhaseState.PROTECTED_CLEARANCE, PhaseState.PROTECTED_MOVEMENT_ALLOWED])
+def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState) -> None:
+    model = IntentionModel.load(MODEL)
+    assoc = ApproachAssociator(_map()).associate_columns(_frame(n), {1: _spat(STAMP - 0.05, phase)})
+    states = assoc.states()
+    name = TYPES.ApproachStateArray.__msgtype__
+    ref = STORE.serialize_cdr(
+        conv.approach_states_to_msg(STAMP, states, TYPES, assoc.unassociated_ids, frame_id), name
+    )
+    data = conv.approach_states_to_cdr(STAMP, assoc.columns, assoc.unassociated_ids, frame_id)
+    assert data == bytes(ref)
+
+    stamp, ref_states = conv.approach_states_from_msg(STORE.deserialize_cdr(data, name))
+    got_stamp, columns = conv.approach_states_columns_from_cdr(data)
+    assert got_stamp == stamp
+    expected = conv.state_columns(ref_states)
+    assert sorted(columns) == sorted(expected)
+    for key, col in expected.items():
+        np.testing.assert_array_equal(columns[key], col, err_msg=key)
+        assert columns[key].dtype == col.dtype, key
+
+    version = "bn-0123456789ab"[: n % 16]
+    estimates = model.predict(ref_states)
+    name = TYPES.IntentionArray.__msgtype__
+    ref = STORE.serialize_cdr(conv.intentions_to_msg(stamp, estimates, TYPES, version, frame_id), name)
+    out = model.predict_arrays(columns, columns["vehicle_id"])
+    data = conv.intentions_to_cdr(
+        stamp, columns["vehicle_id"], columns, out.p_pass, out.source, out.reason, version, frame_id
+    )
+    assert data == bytes(ref)
+
+
+def test_rclpy_reads_what_the_nodes_publish() -> None:
+    """Fast DDS leaves padding unset, so compare what rclpy decodes, not bytes."""
+    serialization = pytest.importorskip("rclpy.serialization")
+    rt = conv.rclpy_namespace()
+    assoc = ApproachAssociator(_map()).associate_columns(
+        _frame(40), {1: _spat(STAMP, PhaseState.PROTECTED_CLEARANCE)}
+    )
+    data = conv.approach_states_to_cdr(STAMP, assoc.columns, assoc.unassociated_ids, "map")
+    ref = conv.approach_states_to_msg(STAMP, assoc.states(), rt, assoc.unassociated_ids, "map")
+    raw = serialization.serialize_message(ref)
+    back = serialization.deserialize_message(data, rt.ApproachStateArray)
+    assert _same(back, serialization.deserialize_message(raw, rt.ApproachStateArray))
+    assert _same(conv.approach_states_columns_from_cdr(raw), conv.approach_states_columns_from_cdr(data))
+
+
+@pytest.mark.parametrize("cut", [0, 3, 10, 30, 200])
+def test_truncated_input_raises_value_error(cut: int) -> None:
+    frame = _frame(10)
+    data = bytes(
+        STORE.serialize_cdr(conv.tracked_frame_to_msg(frame, TYPES), TYPES.TrackedObjectArray.__msgtype__)
+    )
+    with pytest.raises(ValueError):
+        conv.tracked_frame_from_cdr(data[:cut])
+
+
+def test_big_endian_is_not_plain_le() -> None:
+    assert cdr.is_plain_le(b"\x00\x01\x00\x00")
+    assert not cdr.is_plain_le(b"\x00\x00\x00\x00")

@@ -1,0 +1,181 @@
+"""Plain CDR (XCDR1, little endian) for arrays of flat structs, with numpy, in bulk.
+
+rclpy builds and reads a Python object per message element, property by property: for 200
+vehicles that was most of the perception and intention callbacks' time (measured with
+``tools/bench_nodes.py``). With fixed-size elements the wire layout is a numpy structured
+dtype, so a whole array is read or written at once; subscriptions take ``raw=True`` bytes and
+publishers accept bytes. This module knows the encoding only; ``conversions`` knows the
+messages. The encoding is what rmw_fastrtps writes (XCDR1): a 4-byte encapsulation header,
+then every primitive aligned to its size (at most 8) counted from the end of that header; a
+string is a uint32 length that includes the terminating NUL, the bytes and the NUL; a sequence
+is a uint32 count and its elements; nested structs add nothing of their own.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Mapping, Sequence
+from functools import lru_cache
+
+import numpy as np
+
+#: encapsulation header of little-endian plain CDR (what rmw_fastrtps publishes)
+CDR_LE_HEADER = b"\x00\x01\x00\x00"
+
+#: a struct's fields in wire order: (name, numpy type code), nested structs flattened
+Fields = tuple[tuple[str, str], ...]
+
+_HEADER = len(CDR_LE_HEADER)
+
+
+def _align(offset: int, size: int) -> int:
+    a = min(size, 8)
+    return (offset + a - 1) // a * a
+
+
+@lru_cache(maxsize=64)
+def struct_dtype(fields: Fields, phase: int) -> np.dtype:
+    """Layout of one element that starts ``phase`` bytes past an 8-byte boundary of the origin."""
+    names, formats, offsets = [], [], []
+    pos = phase
+    for name, code in fields:
+        size = np.dtype(code).itemsize
+        pos = _align(pos, size)
+        names.append(name)
+        formats.append(code)
+        offsets.append(pos - phase)
+        pos += size
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": pos - phase})
+
+
+def _runs(fields: Fields, offset: int, count: int) -> list[tuple[np.dtype, int, int]]:
+    """(dtype, origin offset, element count) runs covering ``count`` elements from ``offset``:
+    an element's layout depends only on where it starts modulo 8."""
+    runs = []
+    while count > 0:
+        dt = struct_dtype(fields, offset % 8)
+        same_next = (offset + dt.itemsize) % 8 == offset % 8
+        n = count if same_next else 1
+        runs.append((dt, offset, n))
+        offset += n * dt.itemsize
+        count -= n
+    return runs
+
+
+def is_plain_le(data: bytes) -> bool:
+    """Whether a serialised message is little-endian plain CDR (what ``Reader`` reads)."""
+    return data[:2] == CDR_LE_HEADER[:2]
+
+
+class Reader:
+    """Reads one CDR message front to back; every short or odd buffer raises ValueError."""
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < _HEADER or not is_plain_le(data):
+            raise ValueError(f"not little-endian plain CDR (header {bytes(data[:4])!r})")
+        self._buf = memoryview(data)[_HEADER:]
+        self._pos = 0
+
+    def _take(self, fmt: str, size: int) -> tuple[int | float, ...]:
+        self._pos = _align(self._pos, size)
+        try:
+            out: tuple[int | float, ...] = struct.unpack_from(fmt, self._buf, self._pos)
+        except struct.error as exc:
+            raise ValueError(f"CDR message truncated at byte {self._pos}") from exc
+        self._pos += struct.calcsize(fmt)
+        return out
+
+    def uint32(self) -> int:
+        return int(self._take("<I", 4)[0])
+
+    def int32(self) -> int:
+        return int(self._take("<i", 4)[0])
+
+    def string(self) -> str:
+        n = self.uint32()
+        end = self._pos + n
+        if n == 0 or end > len(self._buf):
+            raise ValueError(f"CDR string of {n} bytes does not fit the message")
+        text = bytes(self._buf[self._pos : end - 1]).decode("utf-8")
+        self._pos = end
+        return text
+
+    def struct_array(self, fields: Fields) -> dict[str, np.ndarray]:
+        """A sequence of flat structs as one column per field (copies, native byte order)."""
+        count = self.uint32()
+        parts = []
+        for dt, offset, n in _runs(fields, self._pos, count):
+            if offset + n * dt.itemsize > len(self._buf):
+                raise ValueError(f"CDR sequence of {count} elements does not fit the message")
+            parts.append(np.frombuffer(self._buf, dt, n, offset))
+            self._pos = offset + n * dt.itemsize
+        return {
+            name: (np.concatenate([p[name] for p in parts]) if parts else np.zeros(0, code)).astype(
+                np.dtype(code).newbyteorder("=")
+            )
+            for name, code in fields
+        }
+
+    def uint32_array(self) -> np.ndarray:
+        count = self.uint32()
+        if self._pos + 4 * count > len(self._buf):
+            raise ValueError(f"CDR sequence of {count} uint32 does not fit the message")
+        out = np.frombuffer(self._buf, "<u4", count, self._pos).astype(np.uint32)
+        self._pos += 4 * count
+        return out
+
+
+class Writer:
+    """Builds one CDR message front to back (padding is zeros)."""
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = [CDR_LE_HEADER]
+        self._pos = 0
+
+    def _put(self, data: bytes, align: int) -> None:
+        pad = _align(self._pos, align) - self._pos
+        if pad:
+            self._parts.append(bytes(pad))
+        self._parts.append(data)
+        self._pos += pad + len(data)
+
+    @property
+    def position(self) -> int:
+        """Bytes written since the encapsulation header (what alignment counts from)."""
+        return self._pos
+
+    def uint32(self, value: int) -> None:
+        self._put(struct.pack("<I", value), 4)
+
+    def int32(self, value: int) -> None:
+        self._put(struct.pack("<i", value), 4)
+
+    def string(self, text: str) -> None:
+        data = text.encode("utf-8")
+        self.uint32(len(data) + 1)
+        self._put(data + b"\x00", 1)
+
+    def raw(self, data: bytes) -> None:
+        """Bytes already laid out, padding included, for the current position."""
+        self._put(data, 1)
+
+    def struct_array(self, fields: Fields, columns: Mapping[str, np.ndarray], count: int) -> None:
+        """A sequence of ``count`` flat structs from one array (or scalar) per field."""
+        self.uint32(count)
+        done = 0
+        for dt, _offset, n in _runs(fields, self._pos, count):
+            block = np.zeros(n, dt)
+            for name, _code in fields:
+                value = columns[name]
+                block[name] = value[done : done + n] if np.ndim(value) else value
+            self._parts.append(block.tobytes())
+            self._pos += n * dt.itemsize
+            done += n
+
+    def uint32_array(self, values: Sequence[int] | np.ndarray) -> None:
+        arr = np.asarray(values, dtype="<u4")
+        self.uint32(int(arr.shape[0]))
+        self._put(arr.tobytes(), 4)
+
+    def getvalue(self) -> bytes:
+        return b"".join(self._parts)
