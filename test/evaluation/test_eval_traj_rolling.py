@@ -40,3 +40,27 @@ def test_eval_traj_metrics_and_plots(tmp_path) -> None:
     assert res["all_vehicles"]["n_predictions"] >= res["n_predictions"]
     assert res["fde_m"] >= res["ade_m"] * 0.5
     assert all((tmp_path / p).exists() for p in res["plots"]) and res["plots"]
+
+
+def test_eval_traj_case_plot_uses_only_the_episodes_own_intersection() -> None:
+    """A corridor vehicle meets yellows at two intersections: figure 5 of one must not draw
+    the rolling predictions made for the other (they did, in an earlier make paper)."""
+    import dataclasses
+
+    import numpy as np
+
+    from yieldpred_ros.core.types import Intention
+    from yieldpred_ros.evaluation.trajectory import _Rec, case_records
+
+    sc = simulate_scene(4, duration_s=75.0)
+    e = sc.episodes[0]
+    iid = e.track.intersection_id
+    z = np.zeros(3)
+
+    def rec(intersection: int, dt: float) -> _Rec:
+        return _Rec(e.vehicle_id, intersection, e.yellow_start_s + dt, Intention.PASS, e.label,
+                    0.0, 0.0, 0.0, 0.0, True, z, z, z)  # fmt: skip
+
+    own, other = rec(iid, 0.5), rec(iid + 1, 2.0)
+    assert case_records(e, [own, other]) == [own]
+    assert case_records(e, [dataclasses.replace(own, episode=False)]) == []

@@ -58,6 +58,7 @@ class EvalConfig:
 @dataclass
 class _Rec:
     vehicle_id: int
+    intersection_id: int
     stamp_s: float
     mode: Intention
     label: Intention
@@ -165,6 +166,7 @@ def _run(
                 recs.append(
                     _Rec(
                         st.vehicle_id,
+                        st.intersection_id,
                         t,
                         tj.mode,
                         labels.get(st.vehicle_id, Intention.UNKNOWN),
@@ -233,6 +235,19 @@ def evaluate_trajectories(
     return {"trajectory": result}
 
 
+def case_records(e: YellowEpisode, recs: Sequence[_Rec]) -> list[_Rec]:
+    """The episode's own rolling predictions: a vehicle meets yellows at several intersections
+    of a corridor, and each has its own records."""
+    return [
+        r
+        for r in recs
+        if r.episode
+        and r.vehicle_id == e.vehicle_id
+        and r.intersection_id == e.track.intersection_id
+        and e.yellow_start_s - 0.01 <= r.stamp_s <= e.yellow_start_s + 15
+    ]
+
+
 def plot_cases(episodes: Sequence[YellowEpisode], recs: Sequence[_Rec], out_dir: Path) -> list[str]:
     """Figure 5: position and speed vs time, actual vs every-0.5 s predictions, pass and stop."""
     import matplotlib
@@ -246,13 +261,7 @@ def plot_cases(episodes: Sequence[YellowEpisode], recs: Sequence[_Rec], out_dir:
         cands = [e for e in episodes if e.label == label]
         best = None
         for e in cands:
-            rs = [
-                r
-                for r in recs
-                if r.episode
-                and r.vehicle_id == e.vehicle_id
-                and e.yellow_start_s - 0.01 <= r.stamp_s <= e.yellow_start_s + 15
-            ]
+            rs = case_records(e, recs)
             if best is None or len(rs) > len(best[1]):
                 best = (e, rs)
         if best is None or not best[1]:
