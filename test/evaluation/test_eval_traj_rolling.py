@@ -36,7 +36,9 @@ def test_eval_traj_metrics_and_plots(tmp_path) -> None:
     for key in ("ade_m", "cv_ade_m", "fde_m", "cv_fde_m", "oracle_mode_ade_m", "fixed_lambda_ade_m"):
         assert math.isfinite(res[key]) and res[key] >= 0.0, key
     assert res["n_predictions"] > 0 and 0 < res["n_vehicles"] <= len(eps)
-    assert set(res["by_mode"]) == {"pass", "stop"}
+    assert set(res["by_mode"]) == {"pass", "stop"} == set(res["by_label"])
+    n_by_label = sum(b["n_predictions"] for b in res["by_label"].values())
+    assert n_by_label == res["n_predictions"] == sum(b["n_predictions"] for b in res["by_mode"].values())
     assert res["all_vehicles"]["n_predictions"] >= res["n_predictions"]
     assert res["fde_m"] >= res["ade_m"] * 0.5
     assert all((tmp_path / p).exists() for p in res["plots"]) and res["plots"]

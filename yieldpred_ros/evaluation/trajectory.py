@@ -214,6 +214,15 @@ def evaluate_trajectories(
             "cv_ade_m": _mean([r.cv_ade for r in sel]),
             "n_predictions": len(sel),
         }
+    # by what the vehicle did (the label), whatever mode was predicted: what a CAV meets
+    by_label = {}
+    for name, m in (("pass", Intention.PASS), ("stop", Intention.STOP)):
+        sel = [r for r in ep if r.label == m]
+        by_label[name] = {
+            "ade_m": _mean([r.ade for r in sel]),
+            "cv_ade_m": _mean([r.cv_ade for r in sel]),
+            "n_predictions": len(sel),
+        }
     result = {
         "ade_m": _mean([r.ade for r in ep]),
         "cv_ade_m": _mean([r.cv_ade for r in ep]),
@@ -222,6 +231,7 @@ def evaluate_trajectories(
         "n_predictions": len(ep),
         "n_vehicles": len({r.vehicle_id for r in ep}),
         "by_mode": by_mode,
+        "by_label": by_label,
         "oracle_mode_ade_m": _mean([r.ade for r in oracle if r.episode]),
         "fixed_lambda_ade_m": _mean([r.ade for r in fixed if r.episode]),
         "all_vehicles": {
