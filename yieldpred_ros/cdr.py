@@ -103,6 +103,8 @@ class Reader:
     def struct_array(self, fields: Fields) -> dict[str, np.ndarray]:
         """A sequence of flat structs as one column per field (copies, native byte order)."""
         count = self.uint32()
+        if count * sum(np.dtype(code).itemsize for _, code in fields) > len(self._buf) - self._pos:
+            raise ValueError(f"CDR sequence of {count} elements does not fit the message")
         parts = []
         for dt, offset, n in _runs(fields, self._pos, count):
             if offset + n * dt.itemsize > len(self._buf):

@@ -101,10 +101,14 @@ def test_tracked_frame_from_cdr(n: int, frame_id: str) -> None:
 
 @pytest.mark.parametrize("frame_id", FRAME_IDS)
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 40])
-@pytest.mark.parametrize("phase", [PhaseState.PROTECTED_CLEARANCE, PhaseState.PROTECTED_MOVEMENT_ALLOWED])
-def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState) -> None:
+@pytest.mark.parametrize(
+    "phase", [PhaseState.PROTECTED_CLEARANCE, PhaseState.PROTECTED_MOVEMENT_ALLOWED, None]
+)
+def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState | None) -> None:
+    """Learned, rule and no-answer (no SPaT) intentions; vehicles with and without leaders."""
     model = IntentionModel.load(MODEL)
-    assoc = ApproachAssociator(_map()).associate_columns(_frame(n), {1: _spat(STAMP - 0.05, phase)})
+    spat = {} if phase is None else {1: _spat(STAMP - 0.05, phase)}
+    assoc = ApproachAssociator(_map()).associate_columns(_frame(n), spat)
     states = assoc.states()
     name = TYPES.ApproachStateArray.__msgtype__
     ref = STORE.serialize_cdr(
@@ -161,3 +165,10 @@ def test_truncated_input_raises_value_error(cut: int) -> None:
 def test_big_endian_is_not_plain_le() -> None:
     assert cdr.is_plain_le(b"\x00\x01\x00\x00")
     assert not cdr.is_plain_le(b"\x00\x00\x00\x00")
+
+
+def test_bogus_count_raises_value_error() -> None:
+    data = bytearray(conv.approach_states_to_cdr(STAMP, conv.state_columns([]), (), "map"))
+    data[4 + 8 + 4 + 4 : 4 + 8 + 4 + 4 + 4] = b"\xff\xff\xff\xff"  # after stamp and "map\0"
+    with pytest.raises(ValueError, match="does not fit"):
+        conv.approach_states_columns_from_cdr(bytes(data))

@@ -1,8 +1,9 @@
 """Intention node: ApproachStateArray -> IntentionArray, one array per input message.
 
 A thin adapter over ``core.intention.IntentionModel``: the whole array goes through one
-vectorised ``predict`` call, and the output carries the input's stamp (data time) and the
-model's version. A missing or unreadable model file stops the start with a sentence.
+vectorised ``predict_arrays`` call (the input is read into columns and the output written as
+bytes in bulk, see ``conversions.*_cdr``), and the output carries the input's stamp (data
+time) and the model's version. A missing or unreadable model file stops the start with a sentence.
 """
 
 from __future__ import annotations
