@@ -175,3 +175,41 @@ def test_traj_lambda_updates_alternate_halves() -> None:
     assert tr.due(3, 10.5) and not tr.due(2, 10.5)
     tr._last_update[2] = 10.0
     assert not tr.due(2, 10.5) and tr.due(2, 11.0)
+
+
+def test_traj_follower_pass_hypothesis_follows_the_leaders_pass(scene: SyntheticScene) -> None:
+    """Leader likely to stop, follower likely to go: the follower's PASS hypothesis assumes its
+    leader goes through too (it cannot pass a stopped leader), so it is not stuck behind the
+    leader's STOP path; without the rule it is."""
+    from yieldpred_ros.core.types import IntentionEstimate, IntentionSource
+
+    ep = scene.episodes[0]
+    t = ep.yellow_start_s + 0.5
+    states = _states(scene, t)
+    by_id = {s.vehicle_id: s for s in states}
+    pair = next(s for s in states if s.has_leader and s.leader_id in by_id)
+    lead = dataclasses.replace(
+        by_id[pair.leader_id], distance_to_stop_bar_m=10.0, speed_mps=12.0, accel_mps2=0.0, leader_id=-1
+    )
+    foll = dataclasses.replace(
+        pair, distance_to_stop_bar_m=10.0 + lead.length_m + 8.0, speed_mps=12.0, accel_mps2=0.0,
+        gap_m=8.0, leader_speed_mps=12.0,
+    )  # fmt: skip
+    ests = {
+        lead.vehicle_id: IntentionEstimate(lead.vehicle_id, t, 0.3, 0.7, IntentionSource.LEARNED),
+        foll.vehicle_id: IntentionEstimate(foll.vehicle_id, t, 0.7, 0.3, IntentionSource.LEARNED),
+    }
+
+    def pass_end(consistent: bool) -> tuple[float, float]:
+        pred = TrajectoryPredictor(
+            TrajectoryWeights.default(), scene.map, PredictorConfig(consistent_leader_modes=consistent)
+        )
+        trajs = pred.predict([lead, foll], ests, t)
+        fp = next(tj for tj in trajs if tj.vehicle_id == foll.vehicle_id and tj.mode == Intention.PASS)
+        lp = next(tj for tj in trajs if tj.vehicle_id == lead.vehicle_id and tj.mode == Intention.PASS)
+        gap = (-lp.distance_to_stop_bar_m - lead.length_m) - (-fp.distance_to_stop_bar_m)
+        return float(-fp.distance_to_stop_bar_m[-1]), float(gap.min())
+
+    s_end, gap = pass_end(True)
+    assert s_end > 5.0 and gap > 0.0  # well through the bar, still behind the leader's PASS path
+    assert pass_end(False)[0] < s_end - 5.0  # held back behind the leader's (braking) STOP path

@@ -62,6 +62,9 @@ class PredictorConfig:
     """Sample lambda online (False: every driver is the learned average, lambda = 0.5)."""
     lambda_max_distance_m: float = 120.0
     """Sample lambda only for vehicles closer than this to the bar (budget) [m]."""
+    consistent_leader_modes: bool = True
+    """A follower's PASS hypothesis follows its leader's PASS prediction (it cannot go through
+    behind a leader that stops); False: every mode follows the leader's most likely one."""
     cycle_budget_s: float = 0.35
     """Wall-time budget of one predict call [s]: vehicles left over get flagged CV, and lambda
     updates (done after every vehicle is predicted, nearest to the bar first) stop there."""
@@ -84,8 +87,9 @@ class PredictorStats:
 
 @dataclass
 class _Leader:
-    s_rear: FloatArray | None  # rear s at points 1..N
+    s_rear: FloatArray | None  # rear s at points 1..N, most likely mode
     slot: QueueSlot | None
+    pass_rear: FloatArray | None = None  # rear s in its PASS hypothesis, when it has one
 
 
 def extend_to_horizon(s: FloatArray, v_last: float, n: int, dt_s: float) -> FloatArray:
@@ -197,6 +201,7 @@ class TrajectoryPredictor:
             slot = queue_slot(st, leader_state, lead.slot if lead else None, red_end, cfg.queue)
             lam = self.lambdas.value(st.vehicle_id) if cfg.update_lambda else 0.5
             best_p, best_traj, best_mode = -1.0, None, Intention.PASS
+            pass_traj: PredictedTrajectory | None = None
             for mode, p in modes:
                 reason = self._bad_input(st, ap)
                 if reason is None and over_budget:
@@ -206,7 +211,11 @@ class TrajectoryPredictor:
                     n_fb += 1
                 else:
                     assert ap is not None
-                    inp = self._problem(st, mode, lam, lead.s_rear if lead else None, slot, now_s)
+                    rear = lead.s_rear if lead else None
+                    pass_lead = lead.pass_rear if lead and cfg.consistent_leader_modes else None
+                    if mode == Intention.PASS and pass_lead is not None:
+                        rear = pass_lead  # to go through, the leader must go through too
+                    inp = self._problem(st, mode, lam, rear, slot, now_s)
                     key = (st.vehicle_id, int(mode))
                     if self._standing(inp):
                         traj = self._standing_msg(st, ap, mode, p, lam, now_s, inp)
@@ -230,14 +239,14 @@ class TrajectoryPredictor:
                         traj = self._fallback(st, ap, mode, p, lam, now_s, f"solver: {sol.status}")
                         n_fb += 1
                 out.append(traj)
+                if mode == Intention.PASS:
+                    pass_traj = traj
                 if p > best_p:
                     best_p, best_traj, best_mode = p, traj, mode
             if best_traj is not None:
-                s_front = -best_traj.distance_to_stop_bar_m
-                leaders[st.vehicle_id] = _Leader(
-                    s_front - st.length_m if np.all(np.isfinite(s_front)) else None,
-                    slot if best_mode == Intention.STOP else None,
-                )
+                stop_slot = slot if best_mode == Intention.STOP else None
+                rears = self._rear(best_traj, st), self._rear(pass_traj, st)
+                leaders[st.vehicle_id] = _Leader(rears[0], stop_slot, rears[1])
         n_lam = 0
         if cfg.update_lambda:
             for _ap, st in sorted(order, key=lambda o: o[1].distance_to_stop_bar_m):
@@ -279,6 +288,15 @@ class TrajectoryPredictor:
             return "non-finite input state"
         return None
 
+    @staticmethod
+    def _rear(traj: PredictedTrajectory | None, st: ApproachState) -> FloatArray | None:
+        """Rear bumper s of a prediction (points 1..N), None if it has non-finite points."""
+        if traj is None:
+            return None
+        s_front = -traj.distance_to_stop_bar_m
+        out: FloatArray = s_front - st.length_m
+        return out if bool(np.all(np.isfinite(out))) else None
+
     def _leader_future(
         self,
         st: ApproachState,
@@ -293,7 +311,8 @@ class TrajectoryPredictor:
         if known is not None and known.s_rear is not None:
             ls = by_id.get(st.leader_id)
             v_last = ls.speed_mps if ls is not None else 0.0
-            return _Leader(extend_to_horizon(known.s_rear, v_last, n, dt), known.slot)
+            pass_rear = None if known.pass_rear is None else extend_to_horizon(known.pass_rear, v_last, n, dt)
+            return _Leader(extend_to_horizon(known.s_rear, v_last, n, dt), known.slot, pass_rear)
         if math.isfinite(st.gap_m):
             v_l = st.leader_speed_mps if math.isfinite(st.leader_speed_mps) else st.speed_mps
             rear0 = -st.distance_to_stop_bar_m + st.gap_m
