@@ -116,6 +116,24 @@ def test_assoc_leader_gap_relative_speed_and_sort_order() -> None:
         assert math.isnan(by[vid].gap_m) and math.isnan(by[vid].relative_speed_mps)
 
 
+def test_assoc_turning_vehicle_past_the_bar_is_no_leader() -> None:
+    """A left-turner waiting in the junction (past the bar, 0.17 rad off the approach) is not
+    the leader of the through car behind it; the car ahead of the turner is. Upstream of the
+    bar, or past it heading straight, a vehicle leads as before."""
+    frame = TrackedObjectFrame(5.0, (
+        car(1, 30.0, speed=12.0),                      # well through the junction, straight
+        car(2, 5.0, y=0.5, speed=0.0, heading=0.17),   # waiting to turn left
+        car(3, -20.0, speed=14.0),                     # through car approaching
+        car(4, -40.0, speed=14.0),
+    ))  # fmt: skip
+    by = states_by_id(ApproachAssociator(ONE).associate(frame, GREEN))
+    assert by[3].leader_id == 1 and by[3].gap_m == pytest.approx((30.0 - L) - (-20.0))
+    assert by[4].leader_id == 3
+    assert by[2].leader_id == 1  # the turner itself still sees the car ahead
+    loose = AssociationConfig(turning_heading_rad=0.3)
+    assert states_by_id(ApproachAssociator(ONE, loose).associate(frame, GREEN))[3].leader_id == 2
+
+
 def test_assoc_leader_beyond_max_gap_is_ignored() -> None:
     frame = TrackedObjectFrame(5.0, (car(1, -5.0), car(2, -140.0)))
     a = ApproachAssociator(ONE, AssociationConfig(max_leader_gap_m=100.0)).associate(frame, GREEN)

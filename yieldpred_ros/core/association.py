@@ -65,6 +65,11 @@ class AssociationConfig:
     """Upper bound of TTI (see the class docstring)."""
     max_leader_gap_m: float = 120.0
     """A vehicle farther ahead than this (bumper to bumper) is not a leader."""
+    turning_heading_rad: float = 0.1
+    """A vehicle past the stop bar heading more than this off the approach is turning out of
+    the lane (a left-turner waiting in the junction): it is no leader, the one ahead of it is.
+    On the simulated corridor such waiting left-turners (~0.17 rad, 0.9 m left of the lane
+    centre) made through followers brake for a car they drive past."""
     spat_staleness_s: float = 1.0
     """SPaT older (or, clock skew, newer) than this relative to the frame counts as unavailable."""
     negative_speed_tolerance_mps: float = 0.5
@@ -81,6 +86,7 @@ class AssociationConfig:
             ("tti_speed_floor_mps", self.tti_speed_floor_mps, self.tti_speed_floor_mps > 0.0),
             ("tti_cap_s", self.tti_cap_s, self.tti_cap_s > 0.0),
             ("max_leader_gap_m", self.max_leader_gap_m, self.max_leader_gap_m > 0.0),
+            ("turning_heading_rad", self.turning_heading_rad, 0.0 < self.turning_heading_rad <= math.pi),
             ("spat_staleness_s", self.spat_staleness_s, self.spat_staleness_s >= 0.0),
             ("negative_speed_tolerance_mps", self.negative_speed_tolerance_mps,
              self.negative_speed_tolerance_mps >= 0.0),
@@ -315,18 +321,23 @@ class ApproachAssociator:
         ln = length[rows]
         s_front = -d
 
-        # leader: the previous row in the sort if it is on the same approach and lane
+        # leader: the nearest row ahead in the sort on the same approach and lane that is not
+        # turning out of it past the bar
+        rel_r = rel[rows, a]
+        leads = ~((d < 0.0) & (np.abs(rel_r) > cfg.turning_heading_rad))
         leader_id = np.full(m, -1, dtype=np.int64)
         gap = np.full(m, np.nan)
         lead_v = np.full(m, np.nan)
         if m > 1:
-            same = (a[1:] == a[:-1]) & (lane[1:] == lane[:-1])
-            g = (s_front[:-1] - ln[:-1]) - s_front[1:]
-            ok = same & (g <= cfg.max_leader_gap_m)
-            idx = np.flatnonzero(ok) + 1
-            leader_id[idx] = ids[rows[idx - 1]]
-            gap[idx] = g[idx - 1]
-            lead_v[idx] = v[idx - 1]
+            last = np.maximum.accumulate(np.where(leads, np.arange(m), -1))
+            prev = np.concatenate([[-1], last[:-1]])  # nearest leading row before each row
+            pj = np.maximum(prev, 0)
+            g = (s_front[pj] - ln[pj]) - s_front
+            ok = (prev >= 0) & (a[pj] == a) & (lane[pj] == lane) & (g <= cfg.max_leader_gap_m)
+            idx = np.flatnonzero(ok)
+            leader_id[idx] = ids[rows[pj[idx]]]
+            gap[idx] = g[idx]
+            lead_v[idx] = v[pj[idx]]
         rel_v = lead_v - v
 
         phase, elapsed, remaining, stale = self._signal(stamp, spat)
@@ -343,7 +354,7 @@ class ApproachAssociator:
             "lateral_offset_m": lat_r,
             "speed_mps": v,
             "accel_mps2": accel[rows],
-            "heading_rel_rad": rel[rows, a],
+            "heading_rel_rad": rel_r,
             "gap_m": gap,
             "leader_speed_mps": lead_v,
             "relative_speed_mps": rel_v,
