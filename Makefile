@@ -33,7 +33,7 @@ bench: setup
 	$(PY) tools/bench.py --out out/bench
 
 paper: setup
-	bash tools/reproduce_paper.sh out/paper
+	bash tools/reproduce_paper.sh out/paper --all-episodes
 
 models: paper
 	cp out/paper/models/intention.json out/paper/models/trajectory.json out/paper/models/training.json config/models/
