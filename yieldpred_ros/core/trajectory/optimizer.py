@@ -86,7 +86,8 @@ class SolverSettings:
     qpsol: str = "qrqp"
     """QP solver inside sqpmethod."""
     dense_qpsol: str = "daqp"
-    """CasADi conic plugin of the condensed path, for QPs its active-set guess does not solve."""
+    """QP solver of the condensed path: ``daqp`` (DAQP's own Python package, warm-started) or the
+    name of a CasADi ``conic`` plugin (slower per call; kept to compare solvers)."""
     fallback_nlp: bool = True
     """condensed: on failure, retry with ``sqpmethod`` on the multiple-shooting NLPs (warm
     started from the condensed iterate) before reporting a failure."""
