@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
@@ -26,7 +25,8 @@ from yieldpred_ros.core.errors import ModelFileError, YieldpredError
 from yieldpred_ros.core.types import IntentionSource
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
-from yieldpred_ros.ros.params import ParamGuard, ParamSpec, common_specs, declare
+from yieldpred_ros.ros.base_node import YieldpredNode
+from yieldpred_ros.ros.params import ParamGuard, ParamSpec, common_specs
 
 NODE_NAME = "intention"
 
@@ -63,7 +63,7 @@ def load_intention_model(path: Path) -> Any:
         raise ModelFileError(f"intention model file {path} is unusable: {type(exc).__name__}: {exc}") from exc
 
 
-class IntentionNode(Node):
+class IntentionNode(YieldpredNode):
     """approach_states -> intentions (+ /diagnostics)."""
 
     def __init__(
@@ -73,14 +73,12 @@ class IntentionNode(Node):
         parameter_overrides: Sequence[Parameter] | None = None,
         node_name: str = NODE_NAME,
     ) -> None:
-        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
-        values = declare(self, SPECS)
+        super().__init__(node_name, SPECS, context=context, parameter_overrides=parameter_overrides)
+        values = self._values
         path = resolve_model_file(str(values["model_file"]), "intention.json")
         self._model = load_intention_model(path)
         self._version = str(getattr(self._model, "version", ""))
         self._params = ParamGuard(self, SPECS, values)
-        self._types = conversions.rclpy_namespace()
-        self._diag = diag.NodeDiagnostics(self)
         self._diag.gauge("model", f"{path} (version {self._version})")
         self._last_stamp = -math.inf
         self._pub = self.create_publisher(self._types.IntentionArray, topics.INTENTIONS, qos.INTENTIONS_QOS)

@@ -19,7 +19,6 @@ from typing import Any
 
 from rclpy.context import Context
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
@@ -31,8 +30,9 @@ from yieldpred_ros.core.spat_history import SpatHistory
 from yieldpred_ros.core.types import TrackedObjectFrame
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
+from yieldpred_ros.ros.base_node import YieldpredNode
 from yieldpred_ros.ros.input_guard import GuardConfig, InputGuard
-from yieldpred_ros.ros.params import ParamGuard, ParamSpec, Value, common_specs, declare
+from yieldpred_ros.ros.params import ParamGuard, ParamSpec, Value, common_specs
 
 NODE_NAME = "perception_input"
 
@@ -101,7 +101,7 @@ def load_map_file(path: str) -> IntersectionMap:
     return load_map(path)
 
 
-class PerceptionInputNode(Node):
+class PerceptionInputNode(YieldpredNode):
     """tracked_objects + spat + intersection_map -> approach_states (+ /diagnostics)."""
 
     def __init__(
@@ -111,10 +111,8 @@ class PerceptionInputNode(Node):
         parameter_overrides: Sequence[Parameter] | None = None,
         node_name: str = NODE_NAME,
     ) -> None:
-        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
-        values = declare(self, SPECS)
-        self._types = conversions.rclpy_namespace()
-        self._diag = diag.NodeDiagnostics(self)
+        super().__init__(node_name, SPECS, context=context, parameter_overrides=parameter_overrides)
+        values = self._values
         self._guard = InputGuard(self._guard_config(values))
         self._params = ParamGuard(self, SPECS, values, check=_check, apply=self._apply)
         self._config = association_config(values)

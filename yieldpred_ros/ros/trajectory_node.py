@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from yieldpred_ros import conversions
@@ -31,8 +30,9 @@ from yieldpred_ros.core.errors import ModelFileError, YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
 from yieldpred_ros.ros import diagnostics as diag
 from yieldpred_ros.ros import qos, topics
+from yieldpred_ros.ros.base_node import YieldpredNode
 from yieldpred_ros.ros.intention_node import resolve_model_file
-from yieldpred_ros.ros.params import ParamGuard, ParamSpec, Value, common_specs, declare
+from yieldpred_ros.ros.params import ParamGuard, ParamSpec, Value, common_specs
 from yieldpred_ros.ros.perception_node import load_map_file
 
 NODE_NAME = "trajectory"
@@ -87,7 +87,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
     return cls(**kwargs)
 
 
-class TrajectoryNode(Node):
+class TrajectoryNode(YieldpredNode):
     """approach_states + intentions -> predicted_trajectories (+ markers, /diagnostics)."""
 
     def __init__(
@@ -97,14 +97,12 @@ class TrajectoryNode(Node):
         parameter_overrides: Sequence[Parameter] | None = None,
         node_name: str = NODE_NAME,
     ) -> None:
-        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
-        values = declare(self, SPECS)
+        super().__init__(node_name, SPECS, context=context, parameter_overrides=parameter_overrides)
+        values = self._values
         self._weights_path = resolve_model_file(str(values["weights_file"]), "trajectory.json")
         self._weights = load_weights(self._weights_path)
         self._params = ParamGuard(self, SPECS, values, check=self._check, apply=self._apply)
-        self._types = conversions.rclpy_namespace()
         self._markers = conversions.rclpy_marker_namespace()
-        self._diag = diag.NodeDiagnostics(self)
         self._diag.gauge("weights", str(self._weights_path))
         self._predictor: Any = None
         self._states: OrderedDict[int, list[Any]] = OrderedDict()

@@ -1,0 +1,35 @@
+"""What every yieldpred node does first: declare its parameters, learn its message types, report.
+
+The three nodes are thin adapters; this is the part they share, so a new node (or a change to
+how parameters are declared or diagnostics published) is made in one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from yieldpred_ros import conversions
+from yieldpred_ros.ros import diagnostics as diag
+from yieldpred_ros.ros.params import ParamSpec, Value, declare
+
+
+class YieldpredNode(Node):
+    """A node with ``specs`` declared (values checked, in ``_values``), the rclpy message types
+    (``_types``) and its ``/diagnostics`` reporter (``_diag``)."""
+
+    def __init__(
+        self,
+        node_name: str,
+        specs: Sequence[ParamSpec],
+        *,
+        context: Context | None = None,
+        parameter_overrides: Sequence[Parameter] | None = None,
+    ) -> None:
+        super().__init__(node_name, context=context, parameter_overrides=list(parameter_overrides or []))
+        self._values: dict[str, Value] = declare(self, specs)
+        self._types = conversions.rclpy_namespace()
+        self._diag = diag.NodeDiagnostics(self)
