@@ -206,23 +206,18 @@ def evaluate_trajectories(
         episodes, tracks, weights, map, intention, cfg, replace(pcfg, update_lambda=False), oracle=False
     )
     ep = [r for r in main if r.episode]
-    by_mode = {}
-    for name, m in (("pass", Intention.PASS), ("stop", Intention.STOP)):
-        sel = [r for r in ep if r.mode == m]
-        by_mode[name] = {
-            "ade_m": _mean([r.ade for r in sel]),
-            "cv_ade_m": _mean([r.cv_ade for r in sel]),
-            "n_predictions": len(sel),
-        }
-    # by what the vehicle did (the label), whatever mode was predicted: what a CAV meets
-    by_label = {}
-    for name, m in (("pass", Intention.PASS), ("stop", Intention.STOP)):
-        sel = [r for r in ep if r.label == m]
-        by_label[name] = {
-            "ade_m": _mean([r.ade for r in sel]),
-            "cv_ade_m": _mean([r.cv_ade for r in sel]),
-            "n_predictions": len(sel),
-        }
+
+    def by(attr: str) -> dict[str, dict[str, float | int]]:
+        out: dict[str, dict[str, float | int]] = {}
+        for name, m in (("pass", Intention.PASS), ("stop", Intention.STOP)):
+            sel = [r for r in ep if getattr(r, attr) == m]
+            out[name] = {
+                "ade_m": _mean([r.ade for r in sel]),
+                "cv_ade_m": _mean([r.cv_ade for r in sel]),
+                "n_predictions": len(sel),
+            }
+        return out
+
     result = {
         "ade_m": _mean([r.ade for r in ep]),
         "cv_ade_m": _mean([r.cv_ade for r in ep]),
@@ -230,8 +225,8 @@ def evaluate_trajectories(
         "cv_fde_m": _mean([r.cv_fde for r in ep]),
         "n_predictions": len(ep),
         "n_vehicles": len({r.vehicle_id for r in ep}),
-        "by_mode": by_mode,
-        "by_label": by_label,
+        "by_mode": by("mode"),  # the mode the intention chose
+        "by_label": by("label"),  # what the vehicle did: what a CAV meets
         "oracle_mode_ade_m": _mean([r.ade for r in oracle if r.episode]),
         "fixed_lambda_ade_m": _mean([r.ade for r in fixed if r.episode]),
         "all_vehicles": {
