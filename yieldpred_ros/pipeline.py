@@ -12,6 +12,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from yieldpred_ros.core.acceleration import AccelerationEstimator
 from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig
 from yieldpred_ros.core.cadence import cadence_slot
 from yieldpred_ros.core.geometry import IntersectionMap
@@ -44,13 +45,15 @@ class OfflinePipeline:
     period_s: float = 0.5
     assoc_config: AssociationConfig | None = None
     _associator: ApproachAssociator = field(init=False)
+    _accel: AccelerationEstimator = field(init=False)
     _last_slot: int | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self._associator = ApproachAssociator(self.map, self.assoc_config)
+        self._accel = AccelerationEstimator()
 
     def step(self, frame: TrackedObjectFrame, spat: Mapping[int, SpatSnapshot]) -> PipelineStep:
-        association = self._associator.associate(frame, spat)
+        association = self._associator.associate(self._accel.fill(frame), spat)
         states = list(association.states)
         intentions = list(self.intention_model.predict(states))
         out = PipelineStep(frame.stamp_s, states, intentions)

@@ -66,7 +66,8 @@ def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None
         nan_objects = (
             dataclasses.replace(good.objects[0], x_m=math.nan),
             dataclasses.replace(good.objects[1], speed_mps=math.nan),
-            *good.objects[2:],
+            dataclasses.replace(good.objects[2], accel_mps2=math.nan),  # a tracker without it
+            *good.objects[3:],
         )
         send(TrackedObjectFrame(100.1, nan_objects))
         send(lib.traffic(100.05, 9))  # timestamp going backwards
@@ -89,7 +90,9 @@ def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None
                 )
         assert len(by_stamp[100.0].states) == 9
         assert {1, 2} <= set(by_stamp[100.1].unassociated_ids)
-        assert len(by_stamp[100.1].states) == 7
+        assert len(by_stamp[100.1].states) == 7  # the one without acceleration kept, estimated
+        est = {st.vehicle_id: st for st in conversions.approach_states_from_msg(by_stamp[100.1])[1]}
+        assert math.isfinite(est[good.objects[2].object_id].accel_mps2)
         assert len(by_stamp[100.2].states) == 0
         assert len(by_stamp[100.4].states) + len(by_stamp[100.4].unassociated_ids) <= 100
         _, stale_states = conversions.approach_states_from_msg(by_stamp[102.5])
@@ -117,6 +120,7 @@ def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None
         assert "intersections [1]" in last["condition stale_spat"]
         assert float(last["rate tracked_objects [Hz]"]) > 0.0
         assert "association median [ms]" in last
+        assert "objects with estimated acceleration" in last
         assert node.alive()
 
 

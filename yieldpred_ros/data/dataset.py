@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from yieldpred_ros.core.acceleration import AccelerationEstimator
 from yieldpred_ros.core.association import (
     ApproachAssociator,
     AssociationConfig,
@@ -118,6 +119,7 @@ def dataset_from_frames(
 ) -> Dataset:
     """Associate every frame, build tracks, extract episodes (the whole offline pipeline)."""
     associator = ApproachAssociator(intersection_map, assoc_config)
+    accel = AccelerationEstimator()  # trackers without acceleration (a no-op for NGSIM)
     builder = TrackBuilder(max_gap_s)
     unassociated: Counter[str] = Counter()
     stale = 0
@@ -125,7 +127,7 @@ def dataset_from_frames(
     it = tqdm(frames, desc=f"associating {Path(source).name}", unit="frame", total=total_frames,
               disable=not progress)
     for frame, spat in it:
-        cols = associator.associate_columns(frame, spat)
+        cols = associator.associate_columns(accel.fill(frame), spat)
         builder.add(cols)
         unassociated.update(reason_category(r) for r in cols.reasons.values())
         if cols.duplicate_ids:

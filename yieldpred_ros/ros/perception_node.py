@@ -23,6 +23,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from yieldpred_ros import cdr, conversions
+from yieldpred_ros.core.acceleration import AccelerationEstimator
 from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig, reason_category
 from yieldpred_ros.core.errors import YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
@@ -118,6 +119,7 @@ class PerceptionInputNode(YieldpredNode):
         self._config = association_config(values)
         self._associator: ApproachAssociator | None = None
         self._spat = SpatHistory()
+        self._accel = AccelerationEstimator()
         # frames waiting for the SPaT of their instant: (frame, wall time of arrival)
         self._pending: deque[tuple[TrackedObjectFrame, float]] = deque()
         self.create_timer(0.05, self._drain_on_timer)
@@ -260,6 +262,9 @@ class PerceptionInputNode(YieldpredNode):
         t0 = time.perf_counter()
         if self._associator is None:
             return
+        n_est = self._accel.n_estimated
+        frame = self._accel.fill(frame)  # trackers without acceleration
+        self._diag.gauge("objects with estimated acceleration", self._accel.n_estimated - n_est)
         assoc = self._associator.associate_columns(frame, self._spat.at(frame.stamp_s))
         out = conversions.approach_states_to_cdr(
             frame.stamp_s, assoc.columns, assoc.unassociated_ids, str(self._params.values["frame_id"])
