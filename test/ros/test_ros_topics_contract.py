@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import pytest
-
 from yieldpred_ros.ros import topics
 
 
 def test_topic_names_match_bagio() -> None:
-    bagio = pytest.importorskip("yieldpred_ros.data.bagio")
+    from yieldpred_ros.data import bagio
     assert bagio.TOPIC_TRACKED_OBJECTS == topics.TRACKED_OBJECTS
     assert bagio.TOPIC_SPAT == topics.SPAT
     assert bagio.TOPIC_MAP == topics.INTERSECTION_MAP

@@ -139,7 +139,7 @@ def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState | No
 
 def test_rclpy_reads_what_the_nodes_publish() -> None:
     """Fast DDS leaves padding unset, so compare what rclpy decodes, not bytes."""
-    serialization = pytest.importorskip("rclpy.serialization")
+    from rclpy import serialization  # a hard dependency: missing must fail, not skip
     rt = conv.rclpy_namespace()
     assoc = ApproachAssociator(_map()).associate_columns(
         _frame(40), {1: _spat(STAMP, PhaseState.PROTECTED_CLEARANCE)}

@@ -58,7 +58,9 @@ class AccelerationEstimator:
         self.config = config or AccelerationConfig()
         self._seen: dict[int, _Seen] = {}
         self.n_estimated = 0
-        """Objects given an estimated acceleration so far (for diagnostics)."""
+        """Objects given an estimated acceleration so far."""
+        self.last_estimated = 0
+        """... of them in the last ``fill`` (for diagnostics)."""
 
     def __len__(self) -> int:
         return len(self._seen)
@@ -68,6 +70,7 @@ class AccelerationEstimator:
         cfg, t = self.config, frame.stamp_s
         out = list(frame.objects)
         changed = False
+        self.last_estimated = 0
         for k, obj in enumerate(frame.objects):
             v = obj.speed_mps
             if not math.isfinite(v) or not math.isfinite(t):
@@ -89,6 +92,7 @@ class AccelerationEstimator:
             out[k] = replace(obj, accel_mps2=est)
             changed = True
             self.n_estimated += 1
+            self.last_estimated += 1
         for oid in [o for o, s in self._seen.items() if t - s.stamp_s > cfg.expiry_s]:
             del self._seen[oid]
         return replace(frame, objects=tuple(out)) if changed else frame

@@ -262,9 +262,8 @@ class PerceptionInputNode(YieldpredNode):
         t0 = time.perf_counter()
         if self._associator is None:
             return
-        n_est = self._accel.n_estimated
         frame = self._accel.fill(frame)  # trackers without acceleration
-        self._diag.gauge("objects with estimated acceleration", self._accel.n_estimated - n_est)
+        self._diag.gauge("objects with estimated acceleration", self._accel.last_estimated)
         assoc = self._associator.associate_columns(frame, self._spat.at(frame.stamp_s))
         out = conversions.approach_states_to_cdr(
             frame.stamp_s, assoc.columns, assoc.unassociated_ids, str(self._params.values["frame_id"])

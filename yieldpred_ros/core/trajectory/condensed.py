@@ -148,12 +148,14 @@ class DenseQp:
         lam_a0: FloatArray | None = None,
     ) -> QpResult:
         self.n_solved += 1
+        warm = None if lam_x0 is None or lam_a0 is None else (lam_x0, lam_a0)
         if self.plugin == "daqp" and _daqp is not None:
-            return self._daqp(H, g, A, lba, uba, lbx, ubx, lam_x0, lam_a0)
-        solver = self._conic(H.shape[0], A.shape[0])
+            # DAQP directly: simple bounds first, then the rows
+            return self._daqp(H, g, A, np.concatenate([ubx, uba]), np.concatenate([lbx, lba]), warm)
         args: dict[str, Any] = {"h": H, "g": g, "a": A, "lba": lba, "uba": uba, "lbx": lbx, "ubx": ubx}
-        if lam_x0 is not None and lam_a0 is not None:
-            args.update({"lam_x0": lam_x0, "lam_a0": lam_a0})
+        if warm is not None:
+            args.update({"lam_x0": warm[0], "lam_a0": warm[1]})
+        solver = self._conic(H.shape[0], A.shape[0])
         res = solver(**args)
         st = solver.stats()
         z = np.asarray(res["x"], dtype=np.float64).reshape(-1)
@@ -167,23 +169,18 @@ class DenseQp:
         H: FloatArray,
         g: FloatArray,
         A: FloatArray,
-        lba: FloatArray,
-        uba: FloatArray,
-        lbx: FloatArray,
-        ubx: FloatArray,
-        lam_x0: FloatArray | None,
-        lam_a0: FloatArray | None,
+        bu: FloatArray,
+        bl: FloatArray,
+        warm: tuple[FloatArray, FloatArray] | None,
     ) -> QpResult:
-        """DAQP directly: simple bounds first, then the rows."""
+        """DAQP on bounds ``bl <= (z, Az) <= bu``, from the multipliers ``warm`` if given."""
         nz = H.shape[0]
-        bu = np.concatenate([ubx, uba])
-        bl = np.concatenate([lbx, lba])
         Hc, gc, Ac = np.ascontiguousarray(H), np.ascontiguousarray(g), np.ascontiguousarray(A)
         flag = 0
-        if lam_x0 is not None and lam_a0 is not None:
-            x, _f, flag, info = _daqp.solve(Hc, gc, Ac, bu, bl, dual_start=np.concatenate([lam_x0, lam_a0]))
+        if warm is not None:
+            x, _f, flag, info = _daqp.solve(Hc, gc, Ac, bu, bl, dual_start=np.concatenate(warm))
         if flag != 1:
-            if lam_x0 is not None and lam_a0 is not None:
+            if warm is not None:
                 self.n_retried_cold += 1
             x, _f, flag, info = _daqp.solve(Hc, gc, Ac, bu, bl)
         z = np.asarray(x, dtype=np.float64).reshape(-1)

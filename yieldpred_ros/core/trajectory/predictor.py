@@ -245,8 +245,9 @@ class TrajectoryPredictor:
                     best_p, best_traj, best_mode = p, traj, mode
             if best_traj is not None:
                 stop_slot = slot if best_mode == Intention.STOP else None
-                rears = self._rear(best_traj, st), self._rear(pass_traj, st)
-                leaders[st.vehicle_id] = _Leader(rears[0], stop_slot, rears[1])
+                best_rear = self._rear(best_traj, st)
+                pass_rear = best_rear if pass_traj is best_traj else self._rear(pass_traj, st)
+                leaders[st.vehicle_id] = _Leader(best_rear, stop_slot, pass_rear)
         n_lam = 0
         if cfg.update_lambda:
             for _ap, st in sorted(order, key=lambda o: o[1].distance_to_stop_bar_m):
