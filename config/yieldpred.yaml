@@ -46,6 +46,7 @@
     map_file: ""
     period_s: 0.5             # prediction cadence in data time [s]
     max_slot_age_s: 1.0       # a slot whose data is older than this when due is skipped (0: never) [s]
+    workers: 0                # processes sharing the solves, by lane (0: one per core, at most 8; 1: none)
     horizon_s: 3.0
     max_vehicles: 300
     marker_line_width_m: 0.4

@@ -199,6 +199,14 @@ class Writer:
         self.uint32(len(data) + 1)
         self._put(data + b"\x00", 1)
 
+    def pack(self, fmt: str, align: int, *values: object) -> None:
+        """``struct.pack(fmt, *values)`` (little-endian ``fmt``, no padding inside), aligned."""
+        self._put(struct.pack(fmt, *values), align)
+
+    def pack_raw(self, data: bytes, align: int) -> None:
+        """Bytes laid out for a start aligned to ``align`` (e.g. an array of float64 rows)."""
+        self._put(data, align)
+
     def raw(self, data: bytes) -> None:
         """Bytes already laid out, padding included, for the current position."""
         self._put(data, 1)

@@ -189,3 +189,54 @@ def test_layouts_come_from_the_msg_definitions() -> None:
     assert len(cov) == 7 + 36 and cov[-1] == ("covariance[35]", "<f8")
     with pytest.raises(ValueError, match="frame_id is a string"):
         cdr.fields_of(store, "std_msgs/msg/Header")
+
+
+def _predictions() -> list:  # type: ignore[type-arg]
+    """Trajectories of every kind: both modes, fallbacks (odd status lengths), with and without
+    covariances, points with NaN, an id beyond uint32 (clipped as the message path clips)."""
+    import dataclasses
+
+    from yieldpred_ros.core.trajectory.predictor import PredictorConfig, TrajectoryPredictor
+    from yieldpred_ros.core.trajectory.synthetic import simulate_scene
+    from yieldpred_ros.core.trajectory.uncertainty import UncertaintyModel
+    from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
+
+    models = MODEL.parent
+    sc = simulate_scene(9, duration_s=120.0)
+    ep = sc.episodes[0]
+    t = ep.yellow_start_s + 0.5
+    states = [tr.state(r) for tr in sc.tracks if (r := tr.index_at(t)) is not None]
+    pred = TrajectoryPredictor(
+        TrajectoryWeights.load(models / "trajectory.json"),
+        sc.map,
+        PredictorConfig(cycle_budget_s=1e3),
+        uncertainty=UncertaintyModel.load(models / "trajectory_uncertainty.json"),
+    )
+    out = pred.predict(states, {}, t)
+    out += pred.fallback_all(states[:3], {}, t, "x" * 5)
+    out[0] = dataclasses.replace(out[0], vehicle_id=2**33, status="")
+    out[1] = dataclasses.replace(out[1], position_cov=None, x_m=np.full(len(out[1].t_s), math.nan))
+    return out
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+@pytest.mark.parametrize("k", [0, 1, 2, 7, None])
+def test_trajectories_cdr(frame_id: str, k: int | None) -> None:
+    preds = _predictions()
+    preds = preds if k is None else preds[:k]
+    assert k is not None or len(preds) > 10
+    name = TYPES.PredictedTrajectoryArray.__msgtype__
+    ref = STORE.serialize_cdr(conv.trajectories_to_msg(STAMP, preds, TYPES, frame_id), name)
+    assert conv.trajectories_to_cdr(STAMP, preds, frame_id) == bytes(ref)
+
+
+def test_rclpy_reads_the_trajectory_bytes() -> None:
+    from rclpy import serialization
+
+    rt = conv.rclpy_namespace()
+    preds = _predictions()
+    back = serialization.deserialize_message(conv.trajectories_to_cdr(STAMP, preds, "map"), rt.PredictedTrajectoryArray)
+    ref = serialization.deserialize_message(
+        serialization.serialize_message(conv.trajectories_to_msg(STAMP, preds, rt, "map")), rt.PredictedTrajectoryArray
+    )
+    assert _same(back, ref)

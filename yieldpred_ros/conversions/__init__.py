@@ -16,6 +16,7 @@ from yieldpred_ros.conversions.cdr_layouts import (
     approach_states_to_cdr,
     header_frame_id_from_cdr,
     intentions_to_cdr,
+    trajectories_to_cdr,
     state_columns,
     tracked_frame_from_cdr,
 )
@@ -64,6 +65,7 @@ __all__ = [
     "header_to_msg",
     "intentions_from_msg",
     "intentions_to_cdr",
+    "trajectories_to_cdr",
     "intentions_to_msg",
     "map_from_msg",
     "map_to_msg",

@@ -16,12 +16,13 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from yieldpred_ros import cdr
-from yieldpred_ros.conversions.messages import _YP, _object_class, _u32
+from yieldpred_ros.conversions.messages import _YP, _object_class, _u8, _u32
 from yieldpred_ros.core.types import (
     ApproachState,
     Intention,
     IntentionSource,
     PhaseState,
+    PredictedTrajectory,
     TrackedObject,
     TrackedObjectFrame,
 )
@@ -42,6 +43,7 @@ def _layout(typename: str) -> cdr.Fields:
 
 TRACKED_OBJECT_FIELDS: cdr.Fields = _layout(_YP + "TrackedObject")
 APPROACH_STATE_FIELDS: cdr.Fields = _layout(_YP + "ApproachState")
+TRAJECTORY_POINT_FIELDS: cdr.Fields = _layout(_YP + "TrajectoryPoint")
 
 #: ApproachState message field -> ApproachState (core) field, for the float fields
 _STATE_FLOATS: dict[str, str] = {
@@ -256,3 +258,59 @@ _INTENTION_EVIDENCE = (
     "speed_mps",
     "accel_mps2",
 )
+
+
+# --- predicted trajectories (2 Hz, but ~340 trajectories x 30 points at 200 vehicles) ---------
+
+#: TrajectoryPoint message field -> PredictedTrajectory array (None: the covariance terms)
+_POINT_COLUMNS: dict[str, str | None] = {
+    "t": "t_s",
+    "x": "x_m",
+    "y": "y_m",
+    "distance_to_stop_bar": "distance_to_stop_bar_m",
+    "speed": "speed_mps",
+    "acceleration": "accel_mps2",
+    "heading": "heading_rad",
+    "position_covariance_xx": None,
+    "position_covariance_xy": None,
+    "position_covariance_yy": None,
+}
+_COV_INDEX = {"position_covariance_xx": 0, "position_covariance_xy": 1, "position_covariance_yy": 3}
+
+
+def _point_block(p: PredictedTrajectory) -> bytes:
+    """The points of one trajectory as wire bytes (every TrajectoryPoint field is a float64, so
+    from an 8-aligned start the points are one row-major (n, fields) float64 array)."""
+    n = len(p.t_s)
+    cov = None
+    if p.position_cov is not None and len(p.position_cov) == n:
+        cov = np.asarray(p.position_cov, dtype=np.float64).reshape(n, 4)
+    cols = []
+    for name, attr in _POINT_COLUMNS.items():
+        if attr is not None:
+            cols.append(np.asarray(getattr(p, attr), dtype=np.float64))
+        else:
+            cols.append(cov[:, _COV_INDEX[name]] if cov is not None else np.full(n, math.nan))
+    return np.ascontiguousarray(np.column_stack(cols), dtype="<f8").tobytes()
+
+
+def trajectories_to_cdr(stamp_s: float, predictions: Sequence[PredictedTrajectory], frame_id: str = "map") -> bytes:
+    """``trajectories_to_msg(stamp_s, predictions, ...)`` serialised, without building one rclpy
+    object per point (~40 ms of the trajectory node's cycle at 200 vehicles)."""
+    if any(code != "<f8" for _, code in TRAJECTORY_POINT_FIELDS) or tuple(
+        name for name, _ in TRAJECTORY_POINT_FIELDS
+    ) != tuple(_POINT_COLUMNS):
+        raise ValueError("TrajectoryPoint.msg changed: update _POINT_COLUMNS in conversions.cdr_layouts")
+    w = cdr.Writer()
+    _write_header(w, stamp_s, frame_id)
+    w.uint32(len(predictions))
+    for p in predictions:
+        w.uint32(_u32(p.vehicle_id))
+        w.raw(struct.pack("<B", _u8(int(p.mode))))
+        w.pack("<ddd", 8, float(p.probability), float(p.driver_lambda), float(p.dt_s))
+        w.raw(struct.pack("<?", bool(p.fallback)))
+        w.string(str(p.status))
+        w.uint32(len(p.t_s))
+        if len(p.t_s):
+            w.pack_raw(_point_block(p), 8)
+    return w.getvalue()

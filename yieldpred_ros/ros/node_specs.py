@@ -145,6 +145,15 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         0.0,
         60.0,
     ),
+    ParamSpec(
+        "workers",
+        0,
+        "processes sharing each cycle's solves, split by lane (core.trajectory.pool): 1 = all in "
+        "the node's process; 0 = one per CPU core (at most 8)",
+        0,
+        64,
+        read_only=True,
+    ),
     ParamSpec("horizon_s", 3.0, "prediction horizon [s] (PredictorConfig.horizon_s)", 0.5, 10.0),
     ParamSpec(
         "max_vehicles", 300, "vehicles predicted per cycle at most (nearest the stop bar first)", 1, 5000

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
 import sys
 import time
 from collections import OrderedDict
@@ -93,6 +94,13 @@ def load_red_light(value: str, diagnostics: Any) -> Any:
     params = RedLightParams.load(path)
     diagnostics.gauge("red-light model", str(path))
     return params
+
+
+def worker_count(value: int) -> int:
+    """The ``workers`` parameter as a process count: 0 = one per CPU core, at most 8."""
+    if value > 0:
+        return value
+    return max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
 
 
 def predictor_config(values: Mapping[str, Value]) -> Any:
@@ -200,8 +208,26 @@ class TrajectoryNode(YieldpredNode):
         api = _trajectory_api()
         self._predictor_map = imap
         config = predictor_config(values or self._params.values)
-        self._predictor = api.TrajectoryPredictor(self._weights, imap, config, uncertainty=self._uncertainty)
+        workers = worker_count(int(self._params.values["workers"]))
+        self.close()
+        if workers > 1:
+            from yieldpred_ros.core.trajectory.pool import PredictorPool
+
+            self._predictor = PredictorPool(
+                self._weights, imap, config, uncertainty=self._uncertainty, workers=workers
+            )
+        else:
+            self._predictor = api.TrajectoryPredictor(
+                self._weights, imap, config, uncertainty=self._uncertainty
+            )
+        self._diag.gauge("predictor processes", workers)
         self._diag.condition("map", diag.OK)
+
+    def close(self) -> None:
+        """Stop the pool's worker processes (``spin_nodes`` calls this before destroying)."""
+        close = getattr(self._predictor, "close", None)
+        if callable(close):
+            close()
 
     @diag.guarded
     def _on_map(self, msg: Any) -> None:
@@ -299,25 +325,30 @@ class TrajectoryNode(YieldpredNode):
             return
         elapsed = time.perf_counter() - t0
         frame_id = str(self._params.values["frame_id"])
-        self._pub.publish(conversions.trajectories_to_msg(now_s, predictions, self._types, frame_id))
-        if self._objects_pub is not None:
+        t_pub = time.perf_counter()
+        self._pub.publish(conversions.trajectories_to_cdr(now_s, predictions, frame_id))
+        # Autoware's objects and the markers only while someone listens (a CAV, RViz, a
+        # recorder): at 200 vehicles they are ~60 ms of building per cycle
+        if self._objects_pub is not None and self._objects_pub.get_subscription_count() > 0:
             self._objects_pub.publish(
                 awc.predicted_objects_to_cdr(now_s, states, predictions, frame_id, self.get_namespace())
             )
         self._publish_warnings(now_s, states, predictions, frame_id)
-        shown = conversions.marker_keys(predictions)
-        self._marker_pub.publish(
-            conversions.trajectory_markers_to_msg(
-                now_s,
-                predictions,
-                self._markers,
-                frame_id,
-                line_width_m=float(self._params.values["marker_line_width_m"]),
-                deleted=sorted(self._shown_markers - shown),
+        if self._marker_pub.get_subscription_count() > 0:
+            shown = conversions.marker_keys(predictions)
+            self._marker_pub.publish(
+                conversions.trajectory_markers_to_msg(
+                    now_s,
+                    predictions,
+                    self._markers,
+                    frame_id,
+                    line_width_m=float(self._params.values["marker_line_width_m"]),
+                    deleted=sorted(self._shown_markers - shown),
+                )
             )
-        )
-        self._shown_markers = shown
+            self._shown_markers = shown
         self._diag.cycle("trajectory", elapsed)
+        self._diag.gauge("publishing last cycle [ms]", round((time.perf_counter() - t_pub) * 1e3, 1))
         self._report(predictions)
 
     def _publish_warnings(
@@ -350,6 +381,12 @@ class TrajectoryNode(YieldpredNode):
                 f"vehicle {fallbacks[0].vehicle_id}: {fallbacks[0].status}",
                 count=len(fallbacks),
             )
+        problem = getattr(self._predictor, "last_problem", None)
+        if problem:
+            d.issue("predictor worker restarted", problem, level=diag.ERROR)
+        restarts = getattr(self._predictor, "restarts", None)
+        if restarts is not None:
+            d.gauge("predictor worker restarts", restarts)
         raw = getattr(self._predictor, "last_stats", None)
         stats: dict[str, Any] = {}
         if dataclasses.is_dataclass(raw) and not isinstance(raw, type):

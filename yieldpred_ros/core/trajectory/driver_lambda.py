@@ -124,6 +124,18 @@ class DriverLambdaTracker:
         self._lam[vehicle_id] = best
         return best
 
+    def take(self, vehicle_id: int) -> tuple[float | None, float | None]:
+        """Remove and return (lambda, time of its last update) of one vehicle, None where it has
+        none, for another tracker to carry on with (``give``); its observed history stays."""
+        return self._lam.pop(vehicle_id, None), self._last_update.pop(vehicle_id, None)
+
+    def give(self, vehicle_id: int, lam: float | None, last_update_s: float | None) -> None:
+        """Carry on with a vehicle's lambda and update time from another tracker (``take``)."""
+        if lam is not None:
+            self._lam[vehicle_id] = lam
+        if last_update_s is not None:
+            self._last_update[vehicle_id] = last_update_s
+
     def expire(self, now_s: float) -> list[int]:
         """Forget vehicles not seen for ``expiry_s``; returns their ids."""
         gone = [v for v, t in self._last_seen.items() if now_s - t > self.config.expiry_s]

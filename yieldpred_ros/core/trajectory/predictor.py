@@ -97,6 +97,18 @@ class PredictorStats:
 
 
 @dataclass
+class VehicleMemory:
+    """What ``predict`` learned about one vehicle and reuses next cycle: its lambda (and when it
+    was last re-chosen) and the warm starts of its solves per mode. Handed between the
+    predictors of a pool (``core.trajectory.pool``) when the vehicle changes lanes."""
+
+    lam: float | None
+    lam_updated_s: float | None
+    warm: dict[int, tuple[float, WarmStart]]
+    warm_hist: dict[int, list[tuple[float, WarmStart]]]
+
+
+@dataclass
 class _Leader:
     s_rear: FloatArray | None  # rear s at points 1..N, most likely mode
     slot: QueueSlot | None
@@ -140,6 +152,8 @@ class TrajectoryPredictor:
         self._warm_hist: dict[tuple[int, int], deque[tuple[float, WarmStart]]] = {}
         self._last_states: dict[int, ApproachState] = {}
         self.last_stats = PredictorStats()
+        self.last_solve_ms: FloatArray = np.zeros(0)
+        """Every solve time of the last ``predict`` [ms] (``last_stats`` has their median)."""
 
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -172,6 +186,50 @@ class TrajectoryPredictor:
                 hist.popleft()
             if not hist:
                 self._warm_hist.pop(key, None)
+
+    def take_vehicles(self, vehicle_ids: Sequence[int]) -> dict[int, VehicleMemory]:
+        """Remove and return what ``predict`` keeps per vehicle (``VehicleMemory``), for another
+        predictor to carry on with them (``give_vehicles``); observed history stays here."""
+        out: dict[int, VehicleMemory] = {}
+        for vid in vehicle_ids:
+            lam, updated = self.lambdas.take(vid)
+            warm: dict[int, tuple[float, WarmStart]] = {}
+            hist: dict[int, list[tuple[float, WarmStart]]] = {}
+            for mode in (int(Intention.PASS), int(Intention.STOP)):
+                w = self._warm.pop((vid, mode), None)
+                if w is not None:
+                    warm[mode] = w
+                h = self._warm_hist.pop((vid, mode), None)
+                if h:
+                    hist[mode] = list(h)
+            out[vid] = VehicleMemory(lam, updated, warm, hist)
+        return out
+
+    def give_vehicles(self, memories: Mapping[int, VehicleMemory]) -> None:
+        """Carry on with vehicles another predictor predicted until now (``take_vehicles``)."""
+        for vid, m in memories.items():
+            self.lambdas.give(vid, m.lam, m.lam_updated_s)
+            for mode, w in m.warm.items():
+                self._warm[(vid, mode)] = w
+            for mode, h in m.warm_hist.items():
+                self._warm_hist[(vid, mode)] = deque(h)
+
+    def fallback_all(
+        self,
+        states: Sequence[ApproachState],
+        intentions: Mapping[int, IntentionEstimate],
+        now_s: float,
+        reason: str,
+    ) -> list[PredictedTrajectory]:
+        """Flagged constant-velocity predictions of every mode of ``states`` (when whoever should
+        have predicted them could not, e.g. a pool worker that died)."""
+        out = []
+        for st in states:
+            ap = self.map.find(st.intersection_id, st.direction, st.movement)
+            lam = self.lambdas.value(st.vehicle_id) if self.config.update_lambda else 0.5
+            for mode, p in self.modes_for(st, intentions.get(st.vehicle_id)):
+                out.append(self._fallback(st, ap, mode, p, lam, now_s, reason))
+        return out
 
     # -- modes -------------------------------------------------------------------------------
     @staticmethod
@@ -321,6 +379,7 @@ class TrajectoryPredictor:
         if self.uncertainty is not None:
             out = self.uncertainty.apply(out, by_id)
         ms = np.asarray(solve_times) * 1e3
+        self.last_solve_ms = ms
         self.last_stats = PredictorStats(
             n_vehicles=len(order),
             n_solves=len(solve_times),
