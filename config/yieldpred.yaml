@@ -47,8 +47,10 @@
     period_s: 0.5             # prediction cadence in data time [s]
     max_slot_age_s: 1.0       # a slot whose data is older than this when due is skipped (0: never) [s]
     workers: 0                # processes sharing the solves, by lane (0: one per core, at most 8; 1: none)
-    horizon_s: 3.0
-    max_vehicles: 300
+    lambda_budget_s: 0.25     # lambda updates start only this far into a cycle; the rest wait [s]
+    cycle_budget_s: 0.45      # wall time a cycle may take per worker; vehicles not reached get flagged CV [s]
+    horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
+    max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
     marker_line_width_m: 0.4
     publish_predicted_objects: true  # Autoware PredictedObjects on predicted_objects
     # red-light-running warnings on red_light_warnings (issue 15)

@@ -188,7 +188,7 @@ def bench_cycle(weights: TrajectoryWeights, n_vehicles: int, keep: list[Any] | N
         if k >= n_vehicles:
             break
     mp = IntersectionMap(tuple(aps))
-    pred = TrajectoryPredictor(weights, mp, PredictorConfig(cycle_budget_s=10.0))
+    pred = TrajectoryPredictor(weights, mp, PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0))
     prev = [dataclasses.replace(s, stamp_s=s.stamp_s - 1.0 + 0.1 * j) for j in range(10) for s in states]
     pred.observe(prev)
     out = {}

@@ -1,20 +1,22 @@
 #!/usr/bin/env python3
 """Soak run of the default `yieldpred run` (not a test; issue 13's real-time targets).
 
-Starts `yieldpred run` (all three nodes, the default process layout, or `--isolate
-trajectory`) in its own process, publishes `--vehicles` synthetic vehicles (all on a yellow
-approach: both modes every cycle, the worst case) at 10 Hz over Fast DDS for `--minutes`, and
-reports per minute and overall: tracked objects -> intentions latency (p50/p99), tracked objects
--> trajectories latency (p99), intention frames lost, the share of fallback trajectories, and the
-resident memory of the `yieldpred run` process (growth from the end of the first minute to the
-end). The targets of issue 13 are printed beside each figure.
+Starts `yieldpred run` (all three nodes in the default process layout: the trajectory node in a
+child process with its pool workers; or `--one-process`) in its own process, publishes
+`--vehicles` synthetic vehicles (all on a yellow approach: both modes every cycle, the worst
+case) at 10 Hz over Fast DDS for `--minutes`, and reports per minute and overall: tracked
+objects -> intentions latency (p50/p99), tracked objects -> trajectories latency (p99),
+intention frames lost, the share of fallback trajectories, and the resident memory of the
+`yieldpred run` process and its children (growth from the end of the first minute to the end).
+The targets of issue 13 are printed beside each figure.
 
-    .venv/bin/python tools/soak.py --minutes 30 --vehicles 200 [--isolate] [--out soak.json]
+    .venv/bin/python tools/soak.py --minutes 30 --vehicles 200 [--one-process] [--workers N] [--out soak.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -29,14 +31,29 @@ sys.path.insert(0, str(REPO / "tools"))
 TARGETS = {"intentions_p99_ms": 50.0, "trajectories_p99_s": 1.0, "fallback_share": 0.01, "rss_growth": 0.05}
 
 
+def _tree(pid: int) -> list[int]:
+    """pid and all its descendants (the trajectory node's process and its pool workers)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            with contextlib.suppress(OSError):
+                todo += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
 def _rss_mb(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return float(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
+    """Resident memory of ``pid`` and its descendants [MB]."""
+    total = 0.0
+    for p in _tree(pid):
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += float(line.split()[1]) / 1024.0
+        except OSError:
+            pass
+    return total if total > 0 else float("nan")
 
 
 def _p(values: list[float], q: float) -> float:
@@ -46,7 +63,9 @@ def _p(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, int(q * len(s)))]
 
 
-def soak(minutes: float, n: int, models: Path, isolate: bool) -> dict[str, object]:
+def soak(
+    minutes: float, n: int, models: Path, isolate: bool, workers: int | None = None
+) -> dict[str, object]:
     import rclpy
     from bench_nodes import _map, _spat, _traffic
     from rclpy.context import Context
@@ -58,8 +77,10 @@ def soak(minutes: float, n: int, models: Path, isolate: bool) -> dict[str, objec
 
     ns = f"/soak{os.getpid() % 1000}"
     cmd = [sys.executable, "-m", "yieldpred_ros.cli", "run", "--namespace", ns, "--models", str(models)]
-    if isolate:
-        cmd += ["--isolate", "trajectory"]
+    if not isolate:
+        cmd += ["--one-process"]
+    if workers is not None:
+        cmd += ["--ros-args", "-p", f"workers:={workers}"]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
     ctx = Context()
@@ -152,7 +173,8 @@ def soak(minutes: float, n: int, models: Path, isolate: bool) -> dict[str, objec
     return {
         "vehicles": n,
         "minutes": minutes,
-        "layout": "isolate trajectory" if isolate else "default (one process)",
+        "layout": "default (trajectory node in its own process)" if isolate else "--one-process",
+        "workers": workers if workers is not None else "parameter default",
         "frames_sent": sent_total,
         "intention_frames_lost": lost,
         "intentions_p99_ms_worst_minute": max((r["intentions_p99_ms"] for r in rows), default=float("nan")),
@@ -169,13 +191,18 @@ def main() -> int:
     ap.add_argument("--minutes", type=float, default=30.0, help="measured minutes (after 20 s of warm-up)")
     ap.add_argument("--vehicles", type=int, default=200)
     ap.add_argument("--models", type=Path, default=REPO / "config" / "models", help="model directory")
-    ap.add_argument("--isolate", action="store_true", help="run the trajectory node in its own process")
+    ap.add_argument(
+        "--one-process",
+        action="store_true",
+        help="`yieldpred run --one-process` instead of the default layout",
+    )
+    ap.add_argument("--workers", type=int, default=None, help="the trajectory node's workers parameter")
     ap.add_argument("--out", type=Path, default=None, help="also write the summary as JSON here")
     args = ap.parse_args()
     if not (args.minutes >= 1.0 and args.vehicles >= 1):
         print("soak: --minutes must be >= 1 and --vehicles >= 1", file=sys.stderr)
         return 1
-    result = soak(args.minutes, args.vehicles, args.models, args.isolate)
+    result = soak(args.minutes, args.vehicles, args.models, not args.one_process, args.workers)
     summary = {k: v for k, v in result.items() if k != "per_minute"}
     print(json.dumps(summary, indent=1))
     if args.out is not None:

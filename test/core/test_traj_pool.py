@@ -15,7 +15,7 @@ from yieldpred_ros.core.trajectory.synthetic import simulate_scene
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import ApproachState
 
-MODELS = Path(__file__).resolve().parents[1] / "config" / "models"
+MODELS = Path(__file__).resolve().parents[2] / "config" / "models"
 
 
 def _frames(swap_at_s: float) -> tuple[object, list[list[ApproachState]]]:
@@ -25,9 +25,8 @@ def _frames(swap_at_s: float) -> tuple[object, list[list[ApproachState]]]:
     by = defaultdict(list)
     for tr in sc.tracks:
         for st in tr.states():
-            if st.stamp_s >= swap_at_s and st.lane in (1, 2):
-                st = dataclasses.replace(st, lane=3 - st.lane)
-            by[round(st.stamp_s * 10)].append(st)
+            swapped = st.stamp_s >= swap_at_s and st.lane in (1, 2)
+            by[round(st.stamp_s * 10)].append(dataclasses.replace(st, lane=3 - st.lane) if swapped else st)
     return sc, [by[k] for k in sorted(by)]
 
 
@@ -48,7 +47,7 @@ def _same(a, b) -> None:  # type: ignore[no-untyped-def]
 def test_pool_predicts_as_one_predictor(workers: int) -> None:
     weights = TrajectoryWeights.load(MODELS / "trajectory.json")
     sc, frames = _frames(swap_at_s=20.0)
-    cfg = PredictorConfig(cycle_budget_s=1e3)  # no wall-time budget: both do every solve
+    cfg = PredictorConfig(cycle_budget_s=1e3, lambda_budget_s=1e3)  # no wall-time budget: both do every solve
     one = TrajectoryPredictor(weights, sc.map, cfg)
     pool = PredictorPool(weights, sc.map, cfg, workers=workers)
     try:
@@ -79,7 +78,7 @@ def test_pool_predicts_as_one_predictor(workers: int) -> None:
 def test_dead_worker_gives_flagged_fallbacks_then_recovers() -> None:
     weights = TrajectoryWeights.load(MODELS / "trajectory.json")
     sc, frames = _frames(swap_at_s=1e9)
-    pool = PredictorPool(weights, sc.map, PredictorConfig(cycle_budget_s=1e3), workers=2)
+    pool = PredictorPool(weights, sc.map, PredictorConfig(cycle_budget_s=1e3, lambda_budget_s=1e3), workers=2)
     try:
         for states in frames[:30]:
             pool.observe(states)

@@ -140,6 +140,7 @@ def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState | No
 def test_rclpy_reads_what_the_nodes_publish() -> None:
     """Fast DDS leaves padding unset, so compare what rclpy decodes, not bytes."""
     from rclpy import serialization  # a hard dependency: missing must fail, not skip
+
     rt = conv.rclpy_namespace()
     assoc = ApproachAssociator(_map()).associate_columns(
         _frame(40), {1: _spat(STAMP, PhaseState.PROTECTED_CLEARANCE)}
@@ -209,7 +210,7 @@ def _predictions() -> list:  # type: ignore[type-arg]
     pred = TrajectoryPredictor(
         TrajectoryWeights.load(models / "trajectory.json"),
         sc.map,
-        PredictorConfig(cycle_budget_s=1e3),
+        PredictorConfig(cycle_budget_s=1e3, lambda_budget_s=1e3),
         uncertainty=UncertaintyModel.load(models / "trajectory_uncertainty.json"),
     )
     out = pred.predict(states, {}, t)
@@ -235,8 +236,11 @@ def test_rclpy_reads_the_trajectory_bytes() -> None:
 
     rt = conv.rclpy_namespace()
     preds = _predictions()
-    back = serialization.deserialize_message(conv.trajectories_to_cdr(STAMP, preds, "map"), rt.PredictedTrajectoryArray)
+    back = serialization.deserialize_message(
+        conv.trajectories_to_cdr(STAMP, preds, "map"), rt.PredictedTrajectoryArray
+    )
     ref = serialization.deserialize_message(
-        serialization.serialize_message(conv.trajectories_to_msg(STAMP, preds, rt, "map")), rt.PredictedTrajectoryArray
+        serialization.serialize_message(conv.trajectories_to_msg(STAMP, preds, rt, "map")),
+        rt.PredictedTrajectoryArray,
     )
     assert _same(back, ref)

@@ -1,9 +1,12 @@
-"""`yieldpred run`: the perception-input, intention and trajectory nodes in one process."""
+"""`yieldpred run`: the perception-input and intention nodes in this process, the trajectory node in
+a child process of its own (its solves spread over its ``workers`` processes); ``--one-process``
+keeps all three here."""
 
 from __future__ import annotations
 
 import argparse
 import functools
+import shutil
 import signal
 import subprocess
 import sys
@@ -59,17 +62,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             "must come last"
         ),
     )
-    parser.add_argument(
+    layout = parser.add_mutually_exclusive_group()
+    layout.add_argument(
         "--isolate",
         nargs="+",
         choices=["trajectory"],
-        default=[],
+        default=["trajectory"],
         metavar="NODE",
         help=(
-            "run these nodes in child processes of their own instead of in this one: the nodes of "
-            "one process share Python's interpreter lock, and a long trajectory cycle (0.2-1 s) "
-            "then delays the 10 Hz perception and intention stages (e.g. --isolate trajectory)"
+            "nodes that run in child processes of their own (default: trajectory). The nodes of "
+            "one process share Python's interpreter lock, and a trajectory cycle (0.1-0.5 s, "
+            "publishing included) would delay the 10 Hz perception and intention stages; the "
+            "trajectory node also spreads its solves over the parameter 'workers' processes"
         ),
+    )
+    parser.add_argument(
+        "--trajectory-nice",
+        type=int,
+        default=10,
+        metavar="N",
+        help=(
+            "niceness added to the isolated trajectory node and its workers (default 10): on a "
+            "loaded machine the 10 Hz perception and intention stages then run first, and the "
+            "trajectory stage takes what is left (its cycle budget and stale-slot skip absorb it)"
+        ),
+    )
+    layout.add_argument(
+        "--one-process",
+        action="store_true",
+        help="every node in this process (debugging; at 200 vehicles the 10 Hz stages fall behind)",
     )
 
 
@@ -105,19 +126,26 @@ def run(args: argparse.Namespace) -> int:
         over = [_param("model_file", str(args.models / "intention.json"))] if args.models else []
         factories.append(functools.partial(IntentionNode, parameter_overrides=common + over))
     children: list[subprocess.Popen[bytes]] = []
-    if "trajectory" in args.nodes and "trajectory" in args.isolate:
+    isolate = [] if args.one_process else args.isolate
+    if "trajectory" in args.nodes and "trajectory" in isolate:
         extra = ["-p", f"weights_file:={args.models / 'trajectory.json'}"] if args.models else []
         extra += ["-p", f"map_file:={args.map}"] if args.map else []
         extra += ["-p", "use_sim_time:=true"] if args.use_sim_time else []
+        # coreutils' nice, not a preexec_fn: the niceness is in place before the node starts
+        # its pool workers (they inherit it), and nothing runs between fork and exec
+        nice = (
+            ["nice", "-n", str(args.trajectory_nice)] if args.trajectory_nice and shutil.which("nice") else []
+        )
         children.append(
             subprocess.Popen(
                 [
+                    *nice,
                     sys.executable,
                     "-m",
                     "yieldpred_ros.ros.trajectory_node",
                     *ros_args(params, args.namespace, args.ros_args)[1:],
                     *extra,
-                ]
+                ],
             )
         )
     elif "trajectory" in args.nodes:

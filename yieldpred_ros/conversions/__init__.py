@@ -16,9 +16,9 @@ from yieldpred_ros.conversions.cdr_layouts import (
     approach_states_to_cdr,
     header_frame_id_from_cdr,
     intentions_to_cdr,
-    trajectories_to_cdr,
     state_columns,
     tracked_frame_from_cdr,
+    trajectories_to_cdr,
 )
 from yieldpred_ros.conversions.markers import (
     ELLIPSE_EVERY_S,
@@ -65,7 +65,6 @@ __all__ = [
     "header_to_msg",
     "intentions_from_msg",
     "intentions_to_cdr",
-    "trajectories_to_cdr",
     "intentions_to_msg",
     "map_from_msg",
     "map_to_msg",
@@ -82,6 +81,7 @@ __all__ = [
     "tracked_frame_from_msg",
     "tracked_frame_to_msg",
     "trajectories_from_msg",
+    "trajectories_to_cdr",
     "trajectories_to_msg",
     "trajectory_markers_to_msg",
     "typestore_namespace",

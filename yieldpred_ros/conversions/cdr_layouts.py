@@ -6,7 +6,6 @@ Element layouts come from the rosbags typestore (the ``.msg`` files colcon build
 (de)serialisation in both directions.
 """
 
-
 from __future__ import annotations
 
 import math
@@ -33,6 +32,7 @@ from yieldpred_ros.core.types import (
 # rclpy's (de)serialisation (test/unit/test_conversions_cdr.py checks both directions); the
 # nodes use them on raw subscriptions and byte publishes because building and reading one
 # Python message object per vehicle dominated the 200-vehicle latency.
+
 
 def _layout(typename: str) -> cdr.Fields:
     """Wire layout of one array element, from the same .msg definitions colcon builds."""
@@ -294,7 +294,9 @@ def _point_block(p: PredictedTrajectory) -> bytes:
     return np.ascontiguousarray(np.column_stack(cols), dtype="<f8").tobytes()
 
 
-def trajectories_to_cdr(stamp_s: float, predictions: Sequence[PredictedTrajectory], frame_id: str = "map") -> bytes:
+def trajectories_to_cdr(
+    stamp_s: float, predictions: Sequence[PredictedTrajectory], frame_id: str = "map"
+) -> bytes:
     """``trajectories_to_msg(stamp_s, predictions, ...)`` serialised, without building one rclpy
     object per point (~40 ms of the trajectory node's cycle at 200 vehicles)."""
     if any(code != "<f8" for _, code in TRAJECTORY_POINT_FIELDS) or tuple(

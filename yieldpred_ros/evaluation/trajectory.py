@@ -81,7 +81,7 @@ def key_of(vehicle_id: int, stamp_s: float) -> Key:
 def offline_predictor_config(base: PredictorConfig | None = None) -> PredictorConfig:
     """The live predictor's settings without its wall-clock cycle budget: offline, every
     vehicle is solved and every due lambda updated, whatever the machine's load."""
-    return replace(base or PredictorConfig(), cycle_budget_s=math.inf)
+    return replace(base or PredictorConfig(), cycle_budget_s=math.inf, lambda_budget_s=math.inf)
 
 
 # --------------------------------------------------------------------------------------------

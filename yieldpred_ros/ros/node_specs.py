@@ -154,9 +154,37 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         64,
         read_only=True,
     ),
-    ParamSpec("horizon_s", 3.0, "prediction horizon [s] (PredictorConfig.horizon_s)", 0.5, 10.0),
     ParamSpec(
-        "max_vehicles", 300, "vehicles predicted per cycle at most (nearest the stop bar first)", 1, 5000
+        "cycle_budget_s",
+        0.45,
+        "wall time one prediction cycle may take, per worker [s]: vehicles not reached get a flagged "
+        "constant-velocity prediction, and lambda updates wait; must be below period_s",
+        0.05,
+        10.0,
+    ),
+    ParamSpec(
+        "lambda_budget_s",
+        0.25,
+        "per-driver lambda updates start only while a cycle has run less than this [s]; the rest "
+        "wait for the next cycle, longest waiting first (counted on /diagnostics)",
+        0.0,
+        10.0,
+    ),
+    ParamSpec(
+        "horizon_s",
+        3.0,
+        "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "
+        "uncertainty were learned at 3 s)",
+        0.5,
+        10.0,
+    ),
+    ParamSpec(
+        "max_vehicles",
+        300,
+        "vehicles predicted per cycle at most, nearest their stop bars first; the rest are left out "
+        "and counted on /diagnostics",
+        1,
+        5000,
     ),
     ParamSpec("marker_line_width_m", 0.4, "width of the path markers [m]", 0.01, 5.0),
     # -- red-light-running warnings (issue 15) --

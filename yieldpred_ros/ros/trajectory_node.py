@@ -100,15 +100,45 @@ def worker_count(value: int) -> int:
     """The ``workers`` parameter as a process count: 0 = one per CPU core, at most 8."""
     if value > 0:
         return value
-    return max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
+    return max(
+        1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    )
 
 
 def predictor_config(values: Mapping[str, Value]) -> Any:
-    """PredictorConfig with the node parameters that it has fields for."""
+    """PredictorConfig from the node parameters horizon_s and cycle_budget_s (ConfigError naming
+    the parameter when a value cannot work)."""
     cls = _trajectory_api().PredictorConfig
-    names = {f.name for f in dataclasses.fields(cls)}
-    kwargs = {k: values[k] for k in ("horizon_s", "max_vehicles") if k in names}
-    return cls(**kwargs)
+    base = cls()
+    dt = base.optimizer.dt_s
+    horizon_s = float(values["horizon_s"])
+    steps = round(horizon_s / dt)
+    if abs(steps * dt - horizon_s) > 1e-6:
+        raise ConfigError(
+            f"parameter horizon_s ({horizon_s:g} s) is not a multiple of the {dt:g} s time step"
+        )
+    budget, period = float(values["cycle_budget_s"]), float(values["period_s"])
+    if budget >= period:
+        raise ConfigError(
+            f"parameter cycle_budget_s ({budget:g} s) must be below period_s ({period:g} s), or "
+            "cycles would overrun the cadence"
+        )
+    return dataclasses.replace(
+        base,
+        optimizer=dataclasses.replace(base.optimizer, horizon_steps=steps),
+        cycle_budget_s=budget,
+        lambda_budget_s=float(values["lambda_budget_s"]),
+    )
+
+
+def nearest_vehicles(states: Sequence[Any], limit: int) -> tuple[list[Any], int]:
+    """The ``limit`` states nearest their stop bars (past the bar counts as nearest), and how many
+    were left out."""
+    if len(states) <= limit:
+        return list(states), 0
+    key = [s.distance_to_stop_bar_m if math.isfinite(s.distance_to_stop_bar_m) else math.inf for s in states]
+    keep = sorted(range(len(states)), key=lambda i: key[i])[:limit]
+    return [states[i] for i in sorted(keep)], len(states) - limit
 
 
 def load_uncertainty(value: str, weights_path: Path) -> tuple[Any, str]:
@@ -314,7 +344,13 @@ class TrajectoryNode(YieldpredNode):
                 "the next slot is predicted from newer data",
             )
             return
-        states = self._states[key]
+        states, left_out = nearest_vehicles(self._states[key], int(self._params.values["max_vehicles"]))
+        if left_out:
+            self._diag.issue(
+                "vehicles over max_vehicles",
+                f"{left_out} vehicles farthest from their bars not predicted at {now_s:.1f} s",
+                count=left_out,
+            )
         by_vehicle = {e.vehicle_id: e for e in self._intentions[key]}
         t0 = time.perf_counter()
         try:

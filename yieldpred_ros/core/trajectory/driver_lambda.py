@@ -84,6 +84,10 @@ class DriverLambdaTracker:
     def value(self, vehicle_id: int) -> float:
         return self._lam.get(vehicle_id, self.config.initial)
 
+    def last_update(self, vehicle_id: int) -> float:
+        """When this vehicle's lambda was last re-chosen (-inf: never) [s]."""
+        return self._last_update.get(vehicle_id, -math.inf)
+
     def due(self, vehicle_id: int, now_s: float) -> bool:
         last = self._last_update.get(vehicle_id)
         if last is None:

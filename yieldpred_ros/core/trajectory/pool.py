@@ -26,6 +26,7 @@ solves), as do the lanes it held.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -170,10 +171,8 @@ class _Remote:
             return ("error", f"connection lost ({type(exc).__name__})")
 
     def close(self, timeout_s: float = 5.0) -> None:
-        try:
+        with contextlib.suppress(OSError):
             self.conn.send((False, "close"))
-        except OSError:
-            pass
         try:
             self.proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
@@ -196,7 +195,9 @@ class PredictorPool:
         reply_timeout_s: float = 10.0,
     ) -> None:
         if workers < 1:
-            raise ConfigError(f"a predictor pool needs at least one worker, not {workers} (parameter workers)")
+            raise ConfigError(
+                f"a predictor pool needs at least one worker, not {workers} (parameter workers)"
+            )
         self.config = config or PredictorConfig()
         self.map = map
         self._spec = PoolSpec(weights, map, self.config, uncertainty)
@@ -273,7 +274,9 @@ class PredictorPool:
         asked: dict[int, str | None] = {}  # worker -> why its request could not be sent
         for i, r in enumerate(self._remotes, start=1):
             if parts[i]:
-                mine = {s.vehicle_id: intentions[s.vehicle_id] for s in parts[i] if s.vehicle_id in intentions}
+                mine = {
+                    s.vehicle_id: intentions[s.vehicle_id] for s in parts[i] if s.vehicle_id in intentions
+                }
                 try:
                     r.send([*self._flush(r), ("predict", parts[i], mine, now_s)])
                     asked[i] = None
@@ -284,7 +287,8 @@ class PredictorPool:
         solve_ms = [self.local.last_solve_ms] if parts[0] else []
         for i, unsent in asked.items():
             r = self._remotes[i - 1]
-            kind, value = ("error", unsent) if unsent else r.recv(self.reply_timeout_s)
+            reply: tuple[str, Any] = ("error", unsent) if unsent else r.recv(self.reply_timeout_s)
+            kind, value = reply
             if kind == "ok":
                 trajs, st, ms = value[-1]
                 out.extend(trajs)
@@ -307,10 +311,8 @@ class PredictorPool:
             if len(r.pending) < _FLUSH_OPS:
                 continue
             if r.ready:
-                try:
+                with contextlib.suppress(OSError):  # it died: the next predict restarts it
                     r.send(self._flush(r), reply=False)
-                except OSError:
-                    pass  # it died: the next predict restarts it
             else:  # still starting: what it needs is the last lambda history's worth
                 del r.pending[: len(r.pending) - _FLUSH_OPS]
 
@@ -417,6 +419,7 @@ def _merge(stats: Iterable[PredictorStats], solve_ms: np.ndarray, cycle_ms: floa
         n_solves=sum(s.n_solves for s in st),
         n_fallbacks=sum(s.n_fallbacks for s in st),
         n_lambda_updates=sum(s.n_lambda_updates for s in st),
+        n_lambda_deferred=sum(s.n_lambda_deferred for s in st),
         n_closed_form=sum(s.n_closed_form for s in st),
         solve_ms_median=float(np.median(solve_ms)) if len(solve_ms) else math.nan,
         solve_ms_max=float(np.max(solve_ms)) if len(solve_ms) else math.nan,

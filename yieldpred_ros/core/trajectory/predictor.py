@@ -76,9 +76,14 @@ class PredictorConfig:
     """Without a signal state the PASS hypothesis uses the weights learned on green (driving
     with no light to react to: free flow and car following), not those of drivers hurrying
     through a yellow (False: the yellow pass weights, as before)."""
-    cycle_budget_s: float = 0.35
+    lambda_budget_s: float = 0.25
+    """Lambda updates start only while a cycle has run less than this [s]: they come after every
+    vehicle is predicted and would otherwise stretch each loaded cycle to ``cycle_budget_s``;
+    the ones left wait for the next cycle, longest waiting first."""
+    cycle_budget_s: float = 0.45
     """Wall-time budget of one predict call [s]: vehicles left over get flagged CV, and lambda
-    updates (done after every vehicle is predicted, nearest to the bar first) stop there."""
+    updates (done after every vehicle is predicted, nearest to the bar first) stop there. Below
+    the node's 0.5 s period by the ~20-50 ms that merging and publishing take."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,8 @@ class PredictorStats:
     n_solves: int = 0
     n_fallbacks: int = 0
     n_lambda_updates: int = 0
+    n_lambda_deferred: int = 0
+    """Vehicles whose lambda update was due but waits for a later cycle (``lambda_budget_s``)."""
     n_closed_form: int = 0
     """Predictions given in closed form without a solve (standing in a queue, see ``_standing``)."""
     solve_ms_median: float = math.nan
@@ -364,15 +371,22 @@ class TrajectoryPredictor:
                 best_rear = self._rear(best_traj, st)
                 pass_rear = best_rear if pass_traj is best_traj else self._rear(pass_traj, st)
                 leaders[st.vehicle_id] = _Leader(best_rear, stop_slot, pass_rear)
-        n_lam = 0
+        n_lam = n_deferred = 0
         if cfg.update_lambda:
-            for _ap, st in sorted(order, key=lambda o: o[1].distance_to_stop_bar_m):
-                if time.perf_counter() - t_cycle > cfg.cycle_budget_s:
+            due = [
+                (ap, st)
+                for ap, st in order
+                if ap is not None
+                and 0.0 < st.distance_to_stop_bar_m < cfg.lambda_max_distance_m
+                and self.lambdas.due(st.vehicle_id, now_s)
+            ]
+            # longest waiting first, then nearest the bar: under load every vehicle gets its turn
+            due.sort(key=lambda o: (self.lambdas.last_update(o[1].vehicle_id), o[1].distance_to_stop_bar_m))
+            limit = min(cfg.cycle_budget_s, cfg.lambda_budget_s)
+            for k, (_ap, st) in enumerate(due):
+                if time.perf_counter() - t_cycle > limit:
+                    n_deferred = len(due) - k
                     break
-                if not (0.0 < st.distance_to_stop_bar_m < cfg.lambda_max_distance_m):
-                    continue
-                if not self.lambdas.due(st.vehicle_id, now_s) or _ap is None:
-                    continue
                 mode = max(self.modes_for(st, intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
                 if self.lambdas.update(st.vehicle_id, now_s, self._candidate_fn(mode, now_s)) is not None:
                     n_lam += 1
@@ -385,6 +399,7 @@ class TrajectoryPredictor:
             n_solves=len(solve_times),
             n_fallbacks=n_fb,
             n_lambda_updates=n_lam,
+            n_lambda_deferred=n_deferred,
             n_closed_form=n_short,
             solve_ms_median=float(np.median(ms)) if len(ms) else math.nan,
             solve_ms_max=float(np.max(ms)) if len(ms) else math.nan,

@@ -1,0 +1,51 @@
+"""The trajectory node's horizon_s, cycle_budget_s and max_vehicles parameters act (they were
+declared but ignored) or are refused with one sentence naming the parameter."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from yieldpred_ros.core.errors import ConfigError
+from yieldpred_ros.ros.node_specs import TRAJECTORY_SPECS
+from yieldpred_ros.ros.trajectory_node import nearest_vehicles, predictor_config, worker_count
+
+DEFAULTS = {s.name: s.default for s in TRAJECTORY_SPECS}
+
+
+def test_horizon_and_budget_reach_the_predictor() -> None:
+    cfg = predictor_config({**DEFAULTS, "horizon_s": 4.0, "cycle_budget_s": 0.3})
+    assert cfg.optimizer.horizon_steps == 40 and cfg.cycle_budget_s == 0.3
+    assert predictor_config(DEFAULTS).optimizer.horizon_steps == 30
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        ({"horizon_s": 2.55}, "horizon_s"),
+        ({"cycle_budget_s": 0.5}, "cycle_budget_s"),
+        ({"period_s": 0.2}, "period_s"),
+    ],
+)
+def test_bad_values_are_refused(change: dict[str, float], named: str) -> None:
+    with pytest.raises(ConfigError, match=named):
+        predictor_config({**DEFAULTS, **change})
+
+
+@dataclasses.dataclass
+class _S:
+    vehicle_id: int
+    distance_to_stop_bar_m: float
+
+
+def test_max_vehicles_keeps_the_nearest_in_order() -> None:
+    states = [_S(1, 80.0), _S(2, -3.0), _S(3, float("nan")), _S(4, 10.0), _S(5, 50.0)]
+    kept, left = nearest_vehicles(states, 3)
+    assert [s.vehicle_id for s in kept] == [2, 4, 5] and left == 2
+    assert nearest_vehicles(states, 10) == (states, 0)
+
+
+def test_worker_count() -> None:
+    assert worker_count(3) == 3
+    assert 1 <= worker_count(0) <= 8
