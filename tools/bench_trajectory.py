@@ -8,6 +8,7 @@ Figures printed (and written as JSON with --out):
   * train: IRL on ``--train-trajectories`` synthetic yellow trajectories (half pass, half stop);
   * cycle: one predictor cycle for ``--vehicles`` vehicles x 2 modes (a yellow on many
     approaches), lambda updated for every vehicle;
+  * pool: the same cycle, median of 10, one predictor vs a ``PredictorPool`` of 2 processes;
   * eval: rolling V-B ADE vs constant velocity on a test scene of a different seed;
   * uncertainty: what the per-point covariances add to that cycle at ``--vehicles`` (computing
     them for every point, building the PredictedTrajectoryArray with them, and the ellipse
@@ -292,12 +293,55 @@ def bench_uncertainty(weights: TrajectoryWeights, n_vehicles: int, reps: int = 2
     }
 
 
+def bench_pool(
+    weights: TrajectoryWeights, n_vehicles: int, workers: int = 2, cycles: int = 10
+) -> dict[str, Any]:
+    """Median 0.5 s cycle of one predictor vs a ``PredictorPool`` of ``workers`` processes on the
+    scene of ``bench_cycle`` (every vehicle, every due lambda: no budgets), after 2 warm-up
+    cycles, the two measured alternately so machine load hits both alike."""
+    from yieldpred_ros.core.trajectory.pool import PredictorPool
+
+    kept: list[Any] = []
+    bench_cycle(weights, n_vehicles, kept)
+    _, states, _ = kept
+    mp = kept[0].map
+    cfg = PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0)
+    single = TrajectoryPredictor(weights, mp, cfg)
+    pool = PredictorPool(weights, mp, cfg, workers=workers)
+    times: dict[str, list[float]] = {"single": [], "pool": []}
+    try:
+        t = states[0].stamp_s
+        for c in range(cycles + 2):
+            for name, pred in (("single", single), ("pool", pool)):
+                for j in range(5):
+                    pred.observe([dataclasses.replace(s, stamp_s=t + 0.5 * c + 0.1 * j) for s in states])
+                now = t + 0.5 * c + 0.4
+                ss = [dataclasses.replace(s, stamp_s=now) for s in states]
+                t0 = time.perf_counter()
+                pred.predict(ss, {}, now)
+                if c >= 2:
+                    times[name].append(time.perf_counter() - t0)
+                pred.expire(now)
+    finally:
+        pool.close()
+    single_ms, pool_ms = (float(np.median(times[k])) * 1e3 for k in ("single", "pool"))
+    return {
+        "n_vehicles": len(states),
+        "workers": workers,
+        "single_cycle_ms_median": single_ms,
+        "pool_cycle_ms_median": pool_ms,
+        "speedup": single_ms / pool_ms,
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--problems", type=int, default=200, help="random problems for the solver benchmark")
     ap.add_argument("--train-trajectories", type=int, default=60, help="yellow trajectories for IRL")
     ap.add_argument("--vehicles", type=int, default=200, help="vehicles in the predictor cycle benchmark")
-    ap.add_argument("--skip", nargs="*", default=[], choices=["solve", "train", "cycle", "uncertainty"])
+    ap.add_argument(
+        "--skip", nargs="*", default=[], choices=["solve", "train", "cycle", "pool", "uncertainty"]
+    )
     ap.add_argument("--out", type=Path, default=None, help="directory for bench_trajectory.json + weights")
     args = ap.parse_args()
     res: dict[str, object] = {}
@@ -311,6 +355,9 @@ def main() -> int:
     if "cycle" not in args.skip:
         res["cycle"] = bench_cycle(weights, args.vehicles)
         print("cycle", json.dumps(res["cycle"]), flush=True)
+    if "pool" not in args.skip:
+        res["pool"] = bench_pool(weights, args.vehicles)
+        print("pool", json.dumps(res["pool"]), flush=True)
     if "uncertainty" not in args.skip:
         res["uncertainty"] = bench_uncertainty(weights, args.vehicles)
         print("uncertainty", json.dumps(res["uncertainty"]), flush=True)

@@ -19,6 +19,7 @@ import argparse
 import contextlib
 import json
 import os
+import struct
 import subprocess
 import sys
 import time
@@ -63,11 +64,85 @@ def _p(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, int(q * len(s)))]
 
 
+SPACING_M = 1000.0
+"""Distance between the intersections of a multi-intersection soak (each bench_nodes' one)."""
+
+
+def _scene(k: int):  # type: ignore[no-untyped-def]
+    """(map, spat(stamp) -> snapshots, traffic(stamp, n) -> frame) for ``k`` copies of
+    bench_nodes' intersection ``SPACING_M`` apart, the vehicles split evenly between them."""
+    import dataclasses
+
+    from bench_nodes import _map, _spat, _traffic
+
+    from yieldpred_ros.core.geometry import IntersectionMap
+    from yieldpred_ros.core.types import TrackedObjectFrame
+
+    base = _map().approaches[0]
+    aps = []
+    for i in range(k):
+        bar = tuple((x + SPACING_M * i, y) for x, y in base.stop_bar)
+        aps.append(dataclasses.replace(base, intersection_id=i + 1, stop_bar=bar))
+
+    def spat(stamp: float) -> list[object]:
+        return [dataclasses.replace(_spat(stamp), intersection_id=i + 1) for i in range(k)]
+
+    def traffic(stamp: float, n: int) -> TrackedObjectFrame:
+        objs = []
+        for i in range(k):
+            for o in _traffic(stamp, n // k + (1 if i < n % k else 0)).objects:
+                objs.append(
+                    dataclasses.replace(o, object_id=o.object_id + 10000 * i, x_m=o.x_m + SPACING_M * i)
+                )
+        return TrackedObjectFrame(stamp, tuple(objs))
+
+    return IntersectionMap(tuple(aps)), spat, traffic
+
+
+def _stamp_of(data: bytes) -> float:
+    """header.stamp of a serialised message that starts with a std_msgs/Header [s]."""
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return float(sec) + nanosec * 1e-9
+
+
+def _count_trajectories(data: bytes) -> tuple[int, int]:
+    """(trajectories, fallbacks) of a serialised PredictedTrajectoryArray, walking its CDR
+    (the layout of msg_defs/msg/PredictedTrajectory.msg; padding counted from byte 4)."""
+    buf = memoryview(data)[4:]
+
+    def align(pos: int, size: int) -> int:
+        return (pos + size - 1) // size * size
+
+    pos = 8  # stamp
+    (n_frame,) = struct.unpack_from("<I", buf, pos)
+    pos = align(pos + 4 + n_frame, 4)
+    (n,) = struct.unpack_from("<I", buf, pos)
+    pos += 4
+    fallbacks = 0
+    for _ in range(n):
+        pos = align(pos, 4) + 4 + 1  # vehicle_id, mode
+        pos = align(pos, 8) + 24  # probability, driver_lambda, time_step
+        fallbacks += buf[pos] != 0
+        pos = align(pos + 1, 4)
+        (n_status,) = struct.unpack_from("<I", buf, pos)
+        pos = align(pos + 4 + n_status, 4)
+        (n_points,) = struct.unpack_from("<I", buf, pos)
+        pos += 4
+        if n_points:
+            pos = align(pos, 8) + 80 * n_points
+    return n, fallbacks
+
+
 def soak(
-    minutes: float, n: int, models: Path, isolate: bool, workers: int | None = None
+    minutes: float,
+    n: int,
+    models: Path,
+    isolate: bool,
+    workers: int | None = None,
+    intersections: int = 1,
+    max_vehicles: int | None = None,
 ) -> dict[str, object]:
     import rclpy
-    from bench_nodes import _map, _spat, _traffic
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.utilities import try_shutdown
@@ -79,8 +154,12 @@ def soak(
     cmd = [sys.executable, "-m", "yieldpred_ros.cli", "run", "--namespace", ns, "--models", str(models)]
     if not isolate:
         cmd += ["--one-process"]
-    if workers is not None:
-        cmd += ["--ros-args", "-p", f"workers:={workers}"]
+    params = [("workers", workers), ("max_vehicles", max_vehicles)]
+    if any(v is not None for _, v in params):
+        cmd += ["--ros-args"]
+        for name, value in params:
+            cmd += ["-p", f"{name}:={value}"] if value is not None else []
+    the_map, spats, traffic = _scene(intersections)
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
     ctx = Context()
@@ -94,26 +173,35 @@ def soak(
     minute: dict[str, list[float]] = {"int": [], "traj": []}
     counts = {"trajectories": 0, "fallbacks": 0}
 
-    def on_intentions(msg) -> None:  # type: ignore[no-untyped-def]
-        key = round(conversions.time_from_msg(msg.header.stamp) * 1e3)
+    # Both subscriptions are raw (serialised bytes) and read only what is measured: this process
+    # also publishes the 10 Hz input, and deserialising a 340-trajectory array into rclpy
+    # objects (~40 ms) would delay its own publishing and the intention callbacks it times.
+    def on_intentions(data: bytes) -> None:
+        key = round(_stamp_of(data) * 1e3)
         if key in sent:
             minute["int"].append(time.perf_counter() - sent.pop(key))
 
-    def on_trajectories(msg) -> None:  # type: ignore[no-untyped-def]
-        key = round(conversions.time_from_msg(msg.header.stamp) * 1e3)
+    def on_trajectories(data: bytes) -> None:
+        arrived = time.perf_counter()
+        key = round(_stamp_of(data) * 1e3)
         sent_at = sent_traj.pop(key, None)
         if sent_at is not None:
-            minute["traj"].append(time.perf_counter() - sent_at)
-        counts["trajectories"] += len(msg.trajectories)
-        counts["fallbacks"] += sum(1 for p in msg.trajectories if p.fallback)
+            minute["traj"].append(arrived - sent_at)
+        n, n_fallback = _count_trajectories(data)
+        counts["trajectories"] += n
+        counts["fallbacks"] += n_fallback
 
-    node.create_subscription(t.IntentionArray, topics.INTENTIONS, on_intentions, qos.INTENTIONS_QOS)
+    node.create_subscription(t.IntentionArray, topics.INTENTIONS, on_intentions, qos.INTENTIONS_QOS, raw=True)
     node.create_subscription(
-        t.PredictedTrajectoryArray, topics.PREDICTED_TRAJECTORIES, on_trajectories, qos.TRAJECTORIES_QOS
+        t.PredictedTrajectoryArray,
+        topics.PREDICTED_TRAJECTORIES,
+        on_trajectories,
+        qos.TRAJECTORIES_QOS,
+        raw=True,
     )
     pub = node.create_publisher(t.TrackedObjectArray, topics.TRACKED_OBJECTS, qos.TRACKED_OBJECTS_QOS)
     node.create_publisher(t.IntersectionMap, topics.INTERSECTION_MAP, qos.MAP_QOS).publish(
-        conversions.map_to_msg(_map(), t)
+        conversions.map_to_msg(the_map, t)
     )
     spat = node.create_publisher(t.SignalPhaseAndTiming, topics.SPAT, qos.SPAT_QOS)
     rows: list[dict[str, float]] = []
@@ -129,8 +217,9 @@ def soak(
         stop = t0 + warm + 60.0 * minutes
         while time.perf_counter() < stop:
             stamp = round(max(stamp + 0.1, time.time()), 1)
-            spat.publish(conversions.spat_to_msg(_spat(stamp), t))
-            msg = conversions.tracked_frame_to_msg(_traffic(stamp, n), t)
+            for snapshot in spats(stamp):
+                spat.publish(conversions.spat_to_msg(snapshot, t))
+            msg = conversions.tracked_frame_to_msg(traffic(stamp, n), t)
             if time.perf_counter() > t0 + warm:
                 now = time.perf_counter()
                 sent[round(stamp * 1e3)] = now
@@ -175,6 +264,8 @@ def soak(
         "minutes": minutes,
         "layout": "default (trajectory node in its own process)" if isolate else "--one-process",
         "workers": workers if workers is not None else "parameter default",
+        "intersections": intersections,
+        "max_vehicles": max_vehicles if max_vehicles is not None else "parameter default",
         "frames_sent": sent_total,
         "intention_frames_lost": lost,
         "intentions_p99_ms_worst_minute": max((r["intentions_p99_ms"] for r in rows), default=float("nan")),
@@ -197,12 +288,29 @@ def main() -> int:
         help="`yieldpred run --one-process` instead of the default layout",
     )
     ap.add_argument("--workers", type=int, default=None, help="the trajectory node's workers parameter")
+    ap.add_argument(
+        "--intersections",
+        type=int,
+        default=1,
+        help=f"copies of the intersection, {SPACING_M:g} m apart, sharing --vehicles (e.g. 600 over 4)",
+    )
+    ap.add_argument(
+        "--max-vehicles", type=int, default=None, help="the trajectory node's max_vehicles parameter"
+    )
     ap.add_argument("--out", type=Path, default=None, help="also write the summary as JSON here")
     args = ap.parse_args()
     if not (args.minutes >= 1.0 and args.vehicles >= 1):
         print("soak: --minutes must be >= 1 and --vehicles >= 1", file=sys.stderr)
         return 1
-    result = soak(args.minutes, args.vehicles, args.models, not args.one_process, args.workers)
+    result = soak(
+        args.minutes,
+        args.vehicles,
+        args.models,
+        not args.one_process,
+        args.workers,
+        args.intersections,
+        args.max_vehicles,
+    )
     summary = {k: v for k, v in result.items() if k != "per_minute"}
     print(json.dumps(summary, indent=1))
     if args.out is not None:

@@ -76,6 +76,13 @@ class PredictorConfig:
     """Without a signal state the PASS hypothesis uses the weights learned on green (driving
     with no light to react to: free flow and car following), not those of drivers hurrying
     through a yellow (False: the yellow pass weights, as before)."""
+    initial_accel: str = "reported"
+    """The optimiser's initial acceleration: "reported" (the state's, from the tracker or the
+    perception stage's estimate), "speed_trend" (the least-squares slope of the vehicle's own
+    observed speeds over ``accel_window_s``: trackers whose accelerations are noise) or
+    "blend" (their mean)."""
+    accel_window_s: float = 1.0
+    """Window of the speed trend [s]."""
     lambda_budget_s: float = 0.25
     """Lambda updates start only while a cycle has run less than this [s]: they come after every
     vehicle is predicted and would otherwise stretch each loaded cycle to ``cycle_budget_s``;
@@ -477,7 +484,7 @@ class TrajectoryPredictor:
             x0=-st.distance_to_stop_bar_m,
             y0=st.lateral_offset_m,
             v0=st.speed_mps,
-            a0=st.accel_mps2,
+            a0=self._initial_accel(st),
             psi0=st.heading_rel_rad,
             v_lim=v_lim,
             weights=self.weights.effective(mode, lam, green=self._green_weights(st)),
@@ -486,6 +493,32 @@ class TrajectoryPredictor:
             i_launch=launch_step(slot.t_launch_s, st.stamp_s, n, dt) if stop else 0,
             cap=stop,
         )
+
+    def _initial_accel(self, st: ApproachState) -> float:
+        """The optimiser's initial acceleration (``PredictorConfig.initial_accel``)."""
+        how = self.config.initial_accel
+        if how == "reported":
+            return st.accel_mps2
+        trend = self._speed_trend(st)
+        if trend is None:
+            return st.accel_mps2
+        return trend if how == "speed_trend" else 0.5 * (trend + st.accel_mps2)
+
+    def _speed_trend(self, st: ApproachState) -> float | None:
+        """Least-squares slope of the vehicle's observed speeds over the ``accel_window_s`` up to
+        ``st`` (its own history: causal), None with fewer than 3 points or under half a window."""
+        w = self.config.accel_window_s
+        pts = [
+            (h.stamp_s, h.speed_mps)
+            for h in self.lambdas.history(st.vehicle_id)
+            if st.stamp_s - w - 1e-6 <= h.stamp_s <= st.stamp_s + 1e-6 and math.isfinite(h.speed_mps)
+        ]
+        if len(pts) < 3 or pts[-1][0] - pts[0][0] < 0.5 * w - 1e-6:
+            return None
+        t = np.array([p[0] for p in pts]) - st.stamp_s
+        v = np.array([p[1] for p in pts])
+        tc = t - t.mean()
+        return float(np.dot(tc, v - v.mean()) / np.dot(tc, tc))
 
     def _candidate_fn(self, mode: Intention, now_s: float):  # type: ignore[no-untyped-def]
         """Prediction from a past state for one lambda candidate, with the leader's observed path."""
