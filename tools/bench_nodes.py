@@ -53,14 +53,14 @@ def _spat(stamp: float):  # type: ignore[no-untyped-def]
 def _model_dir(given: Path | None) -> Path:
     if given is not None:
         return given
-    from yieldpred_ros.core.intention import IntentionTrainingConfig, train_intention
+    from yieldpred_ros.core.intention import IntentionTrainingConfig, save_model, train_intention
     from yieldpred_ros.core.intention.synthetic import SyntheticConfig, synthetic_episodes
 
     out = Path(tempfile.mkdtemp(prefix="bench_models_"))
     model = train_intention(
         synthetic_episodes(SyntheticConfig(n_vehicles=150, seed=5)), IntentionTrainingConfig()
     )
-    model.save(out / "intention.json")
+    save_model(model, out / "intention.json")
     return out
 
 

@@ -87,6 +87,9 @@ class PredictorConfig:
     """Lambda updates start only while a cycle has run less than this [s]: they come after every
     vehicle is predicted and would otherwise stretch each loaded cycle to ``cycle_budget_s``;
     the ones left wait for the next cycle, longest waiting first."""
+    min_lambda_updates: int = 8
+    """Lambda updates done per cycle even past ``lambda_budget_s`` (not past the cycle budget),
+    so an overloaded cycle still refreshes some drivers' lambda, longest waiting first."""
     cycle_budget_s: float = 0.45
     """Wall-time budget of one predict call [s]: vehicles left over get flagged CV, and lambda
     updates (done after every vehicle is predicted, nearest to the bar first) stop there. Below
@@ -389,9 +392,10 @@ class TrajectoryPredictor:
             ]
             # longest waiting first, then nearest the bar: under load every vehicle gets its turn
             due.sort(key=lambda o: (self.lambdas.last_update(o[1].vehicle_id), o[1].distance_to_stop_bar_m))
-            limit = min(cfg.cycle_budget_s, cfg.lambda_budget_s)
             for k, (_ap, st) in enumerate(due):
-                if time.perf_counter() - t_cycle > limit:
+                spent = time.perf_counter() - t_cycle
+                past_lambda_budget = spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
+                if spent > cfg.cycle_budget_s or past_lambda_budget:
                     n_deferred = len(due) - k
                     break
                 mode = max(self.modes_for(st, intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
