@@ -58,6 +58,12 @@ def test_stale_slots_are_skipped_and_fresh_ones_predicted(spawn) -> None:
             assert time.monotonic() < deadline and run.alive(), "fresh data was never predicted"
         newest = max(conversions.time_from_msg(m.header.stamp) for m in out)
         assert time.time() - newest < 2.0
+        # the default layout: the trajectory node's solves spread over one process per core
+        from yieldpred_ros.ros.trajectory_node import worker_count
+
+        p.spin_for(1.5)
+        vals = lib.diagnostic_values(diag_box, f"{ns}/trajectory")
+        assert any(v.get("predictor processes") == str(worker_count(0)) for v in vals), vals[-1:]
 
     run.popen.send_signal(signal.SIGTERM)
     code = run.wait(timeout=20)
