@@ -169,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
             on_started=started,
             duration_s=args.duration,
             executor_kind=args.executor,
+            children=children,
         )
     finally:
         for child in children:

@@ -121,6 +121,24 @@ def _spin_until(executor: Any, context: Any, stop: threading.Event, deadline: fl
         executor.spin_once(timeout_sec=timeout)
 
 
+CHILD_STOP_S = 30.0
+"""How long the spin goes on for child processes (an isolated trajectory node) to stop."""
+
+
+def _stop_children(children: Sequence[Any], executor: Any, context: Any) -> None:
+    """Ask the child processes (``subprocess.Popen``) to stop with SIGINT and keep spinning
+    while they do, so what they publish last (their "shutting down" status) is still heard and
+    recorded by this process's nodes."""
+    alive = [c for c in children if c.poll() is None]
+    for child in alive:
+        with contextlib.suppress(OSError):
+            child.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + CHILD_STOP_S
+    with contextlib.suppress(Exception):  # best effort: the caller kills what is left
+        while context.ok() and time.monotonic() < deadline and any(c.poll() is None for c in alive):
+            executor.spin_once(timeout_sec=0.05)
+
+
 def _announce_shutdown(nodes: Sequence[Any], executor: Any, context: Any) -> None:
     """Stop every timer, publish each node's last status, let it go out (and be recorded)."""
     from yieldpred_ros.ros.diagnostics import NodeDiagnostics
@@ -145,11 +163,14 @@ def spin_nodes(
     on_started: Callable[[list[Any]], None] | None = None,
     duration_s: float | None = None,
     executor_kind: str = "single",
+    children: Sequence[Any] = (),
 ) -> int:
     """Init rclpy with ``args``, build the nodes, spin until shutdown; returns an exit code.
 
     ``duration_s`` stops after that many wall seconds (recording a fixed span, tests). Nodes
     with a ``close()`` method (the recorder) are closed before they are destroyed.
+    ``children`` (``subprocess.Popen``: nodes started in processes of their own) are stopped
+    first, while this process still spins and records.
     """
     try:  # before rclpy parses them: its own errors would be tracebacks
         _check_params_files(list(args) if args is not None else sys.argv)
@@ -158,7 +179,9 @@ def spin_nodes(
         return 1
     stop = threading.Event()
     with _stop_on_signals(stop):  # from here a signal ends the spin loop, even during start-up
-        return _init_and_spin(factories, args, stop, num_threads, on_started, duration_s, executor_kind)
+        return _init_and_spin(
+            factories, args, stop, num_threads, on_started, duration_s, executor_kind, children
+        )
 
 
 def _init_and_spin(
@@ -169,6 +192,7 @@ def _init_and_spin(
     on_started: Callable[[list[Any]], None] | None,
     duration_s: float | None,
     executor_kind: str,
+    children: Sequence[Any] = (),
 ) -> int:
     import rclpy
     from rclpy.context import Context
@@ -220,6 +244,7 @@ def _init_and_spin(
             _spin_until(executor, context, stop, deadline)
         if context.ok():
             stop.set()  # a second signal now changes nothing
+            _stop_children(children, executor, context)
             _announce_shutdown(nodes, executor, context)
     finally:
         for node in reversed(nodes):

@@ -80,7 +80,9 @@ class PredictorConfig:
     """The optimiser's initial acceleration: "reported" (the state's, from the tracker or the
     perception stage's estimate), "speed_trend" (the least-squares slope of the vehicle's own
     observed speeds over ``accel_window_s``: trackers whose accelerations are noise) or
-    "blend" (their mean)."""
+    "blend" (their mean). On the real CommonRoad clips "speed_trend" was worse than "reported"
+    on every network (Lankershim-1 moving vehicles 1.84 vs 1.79 m ADE); untried on the
+    simulator's ngsim noise profile, whose accelerations are the noisiest."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
     lambda_budget_s: float = 0.25
