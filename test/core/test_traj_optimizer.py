@@ -226,3 +226,63 @@ def test_traj_speed_ceiling_never_below_what_the_vehicle_reaches() -> None:
     assert sol.success, sol.status
     _assert_drivable(sol, cfg)
     assert sol.v.max() <= speed_ceiling(17.0, 3.0, 13.4, cfg) + 1e-6
+
+
+def test_traj_compiled_daqp_call_matches_daqp_python() -> None:
+    """DAQP's C API called from numba (structs filled by hand) answers as daqp.solve, cold and warm.
+
+    A wrong struct layout gives garbage or a crash, not a round-off difference.
+    """
+    import daqp
+
+    from yieldpred_ros.core.trajectory.condensed import daqp_compiled_available, daqp_k, daqp_settings_k
+
+    assert daqp_compiled_available()
+    settings = daqp_settings_k()
+    rng = np.random.default_rng(11)
+    for k in range(40):
+        n, m_rows = 12 + k % 20, 10 + k % 25
+        B = rng.normal(size=(n, n))
+        H = B @ B.T + n * np.eye(n)
+        f = rng.normal(size=n) * 10.0
+        A = rng.normal(size=(m_rows, n))
+        bu = np.concatenate([np.full(n, 0.5), rng.uniform(0.0, 1.0, m_rows)])
+        bl = np.concatenate([np.full(n, -0.5), np.full(m_rows, -1e30)])
+        x_ref, _, flag_ref, info = daqp.solve(H, f, A, bu, bl)
+        x, lam, flag, _ = daqp_k(H, f, A, bu, bl, np.zeros(n + m_rows), False, settings)
+        assert flag == flag_ref == 1
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(lam, info["lam"], rtol=0, atol=1e-9)
+        # warm: a perturbed problem from the first one's multipliers
+        x_ref2, _, flag_ref2, info2 = daqp.solve(H, f + 0.3, A, bu, bl, dual_start=info["lam"])
+        x2, lam2, flag2, _ = daqp_k(H, f + 0.3, A, bu, bl, info["lam"].copy(), True, settings)
+        assert flag2 == flag_ref2
+        np.testing.assert_allclose(x2, x_ref2, rtol=0, atol=1e-12)  # round-off only (seen: 3e-16)
+        np.testing.assert_allclose(lam2, info2["lam"], rtol=0, atol=1e-9)
+
+
+def test_traj_compiled_gauss_newton_matches_python_loop() -> None:
+    """The compiled Gauss-Newton (gauss_newton_k) takes the Python loop's steps exactly."""
+    from yieldpred_ros.core.trajectory import condensed
+
+    opt = TrajectoryOptimizer()
+    rng = np.random.default_rng(5)
+    cases = [_random_case(rng, k) for k in range(24)]
+    out: dict[bool, list] = {}
+    try:
+        for compiled in (False, True):
+            condensed.COMPILED_GN[0] = compiled
+            sols = []
+            for inp in cases:
+                cold = opt.solve(inp)
+                nxt = dataclasses.replace(inp, x0=inp.x0 + 0.4, v0=inp.v0 * 0.97)
+                warm = opt.solve(nxt, cold.warm.shifted(1, 30))
+                sols.append((cold, warm))
+            out[compiled] = sols
+    finally:
+        condensed.COMPILED_GN[0] = True
+    for (c0, w0), (c1, w1) in zip(out[False], out[True], strict=True):
+        for a, b in ((c0, c1), (w0, w1)):
+            assert a.success == b.success and a.status == b.status and a.iterations == b.iterations
+            for f in ("x", "y", "v", "a", "psi"):
+                np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=0, atol=1e-12)

@@ -27,9 +27,11 @@ multipliers. Earlier, on cold QPs via ``conic``: proxqp objective off by up to 1
 default tolerances, qrqp and osqp 8-10 failures of 188, highs > 60 s for the set.
 
 The arithmetic around the QPs (set-up, linearisation, residuals, warm-start layout) runs in
-numba kernels, one call per step, and the SQP loop in Python: in numpy the same solve was ~100
-array calls of a few us each (warm-started median 0.63 ms; 0.41 ms with the kernels, most of
-the rest is now DAQP itself).
+numba kernels: in numpy the same solve was ~100 array calls of a few us each (warm-started
+median 0.63 ms; 0.41 ms with the kernels). The Gauss-Newton loop itself, DAQP included, is one
+compiled call (``gauss_newton_k``, DAQP's C API called by name): in Python it cost ~25 calls
+per step around each QP. ``COMPILED_GN`` switches back to the Python loop, which stays as the
+reference the compiled one is tested against.
 
 Multipliers are reported in the layout of the uncondensed (multiple-shooting) NLPs (bounds of
 ``v``, ``a`` as the rows' multipliers), so warm starts are interchangeable between the paths.
@@ -46,6 +48,7 @@ from typing import Any, Protocol
 import casadi as ca
 import numpy as np
 from numba import njit
+from numba import types as nb_types
 
 try:  # the fast interface to DAQP; CasADi's conic("daqp") is the fallback
     import daqp as _daqp
@@ -507,6 +510,192 @@ def lon_finish(
     return x, y, v, a, jerk, slack, primal.reshape(-1), lam_g4.reshape(-1), lam_x5.reshape(-1)
 
 
+# -- DAQP from compiled code ----------------------------------------------------------------------
+# The daqp wheel's extension module exports DAQP's C API (daqp_quadprog, daqp_dual_init_active,
+# daqp_default_settings). Loaded into LLVM's symbol table, the kernels call it by name, so the
+# whole Gauss-Newton loop runs compiled and numba's on-disk cache stays valid across processes
+# (a ctypes pointer would be an address baked into the code). The structs are filled by hand in
+# the layout of DAQP's types.h / api.h (DAQPProblem: n, m, ms, then H, f, A, bupper, blower,
+# sense, break_points, nh, problem_type; DAQPResult: x, lam, fval, soft_slack, exitflag, ...);
+# the settings come from daqp_default_settings, so their layout never matters here.
+# ``test_condensed`` checks the compiled path against daqp.solve, cold and warm, to the bit.
+
+_DAQP_C = [False]
+COMPILED_GN = [True]  # False: the Python loop (kept as the reference the compiled one is tested against)
+
+
+def daqp_compiled_available() -> bool:
+    """Whether DAQP's C API could be loaded for the compiled Gauss-Newton (once per process)."""
+    if not _DAQP_C[0] and _daqp is not None:
+        try:
+            import llvmlite.binding as llvm
+
+            llvm.load_library_permanently(_daqp.__file__)
+            _DAQP_C[0] = True
+        except Exception:  # pragma: no cover - the wheel always carries its library
+            return False
+    return _DAQP_C[0]
+
+
+_u64 = nb_types.uint64  # a pointer, passed as its address
+_c_quadprog: Any = nb_types.ExternalFunction("daqp_quadprog", nb_types.int32(_u64, _u64, _u64))
+_c_dual_init: Any = nb_types.ExternalFunction("daqp_dual_init_active", nb_types.void(_u64, _u64))
+_c_defaults: Any = nb_types.ExternalFunction("daqp_default_settings", nb_types.int32(_u64))
+
+
+@njit(cache=True)
+def daqp_settings_k() -> FloatArray:
+    """DAQP's default settings, as the bytes of a DAQPSettings (256 bytes, larger than it is)."""
+    s = np.zeros(32)
+    _c_defaults(s.ctypes.data)
+    return s
+
+
+@njit(cache=True)
+def _daqp_once(
+    H: FloatArray, g: FloatArray, A: FloatArray, bu: FloatArray, bl: FloatArray, lam0: FloatArray,
+    warm: bool, settings: FloatArray,
+) -> tuple[FloatArray, FloatArray, int]:  # fmt: skip
+    n, m = H.shape[0], bu.shape[0]
+    sense = np.zeros(m, np.int32)
+    x = np.zeros(n)
+    lam = np.zeros(m)
+    prob = np.zeros(10, np.int64)
+    pi = prob.view(np.int32)
+    pi[0], pi[1], pi[2] = n, m, m - A.shape[0]
+    prob[2], prob[3], prob[4] = H.ctypes.data, g.ctypes.data, A.ctypes.data
+    prob[5], prob[6], prob[7] = bu.ctypes.data, bl.ctypes.data, sense.ctypes.data
+    res = np.zeros(8, np.int64)
+    res[0], res[1] = x.ctypes.data, lam.ctypes.data
+    if warm:
+        _c_dual_init(prob.ctypes.data, lam0.ctypes.data)
+    _c_quadprog(res.ctypes.data, prob.ctypes.data, settings.ctypes.data)
+    return x, lam, int(res.view(np.int32)[8])
+
+
+@njit(cache=True)
+def daqp_k(
+    H: FloatArray, g: FloatArray, A: FloatArray, bu: FloatArray, bl: FloatArray, lam0: FloatArray,
+    warm: bool, settings: FloatArray,
+) -> tuple[FloatArray, FloatArray, int, int]:  # fmt: skip
+    """``DenseQp._daqp`` compiled: (x, lam, exit flag, 1 if a rejected warm start was retried cold)."""
+    Hc, gc, Ac = np.ascontiguousarray(H), np.ascontiguousarray(g), np.ascontiguousarray(A)
+    flag = 0
+    if warm:
+        x, lam, flag = _daqp_once(Hc, gc, Ac, bu, bl, lam0, True, settings)
+    retried = 0
+    if flag != 1:
+        retried = 1 if warm else 0
+        x, lam, flag = _daqp_once(Hc, gc, Ac, bu, bl, lam0, False, settings)
+    return x, lam, flag, retried
+
+
+@njit(cache=True)
+def _gn_residual(
+    kind: int, z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray, bx: FloatArray, Mx: FloatArray,
+    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray,
+) -> FloatArray:  # fmt: skip
+    if kind == 1:
+        return lat_residual(z, psi0, Ml, s5a)
+    return lon_residual(z, bx, Mx, bv, Mv, lead, s3, feat)
+
+
+@njit(cache=True)
+def _gn_linearise(
+    kind: int, z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray, bx: FloatArray, Mx: FloatArray,
+    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    if kind == 1:
+        return lat_linearise(z, psi0, Ml, s5a)
+    return lon_linearise(z, bx, Mx, bv, Mv, lead, s3, feat)
+
+
+@njit(cache=True)
+def gauss_newton_k(
+    kind: int,
+    Q: FloatArray,
+    q: FloatArray,
+    lin: FloatArray,
+    A: FloatArray,
+    lba: FloatArray,
+    uba: FloatArray,
+    lbx: FloatArray,
+    ubx: FloatArray,
+    z0: FloatArray,
+    lam_x0: FloatArray,
+    lam_a0: FloatArray,
+    warm: bool,
+    max_iter: int,
+    tol: float,
+    psi0: float,
+    Ml: FloatArray,
+    s5a: FloatArray,
+    bx: FloatArray,
+    Mx: FloatArray,
+    bv: FloatArray,
+    Mv: FloatArray,
+    lead: FloatArray,
+    s3: float,
+    feat: FloatArray,
+    settings: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, int, int, int, int, int]:
+    """``gauss_newton`` with DAQP as the QP solver, compiled; the same steps and answers.
+
+    ``kind``: 0 no nonlinear residual (one QP), 1 lateral (``lat_residual``), 2 longitudinal
+    (``lon_residual``); the other kind's arrays are unused. Returns z, lam_x, lam_a, status
+    (0 ok, 1 QP failed, 2 iteration limit), the failing QP's exit flag, iterations, QPs solved
+    and warm starts retried cold.
+    """
+    nz, na = z0.shape[0], A.shape[0]
+    z = np.minimum(np.maximum(z0, lbx), ubx)
+    bu = np.concatenate((ubx, uba))
+    bl = np.concatenate((lbx, lba))
+    lx = lam_x0.copy()
+    la = lam_a0.copy()
+    have_warm = warm
+    n_qp, n_retry = 0, 0
+    if kind == 0:
+        lam0 = np.concatenate((lx, la))
+        x, lam, flag, rt = daqp_k(2.0 * Q, 2.0 * q + lin, A, bu, bl, lam0, have_warm, settings)
+        n_qp, n_retry = 1, rt
+        if flag != 1 or not np.all(np.isfinite(x)):
+            return z, np.zeros(nz), np.zeros(na), 1, flag, 1, n_qp, n_retry
+        return x, lam[:nz].copy(), lam[nz:].copy(), 0, flag, 1, n_qp, n_retry
+    r = _gn_residual(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+    f = merit(Q, q, lin, z, r)
+    have_qp = False
+    for it in range(1, max_iter + 1):
+        J, C = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+        if have_qp and have_warm:
+            H, g, done = gn_qp(Q, q, lin, z, r, J, C, A, lx, la, True, tol)
+            if done:
+                return z, lx, la, 0, 1, it - 1, n_qp, n_retry
+        else:
+            H, g, _ = gn_qp(Q, q, lin, z, r, J, C, A, z, z, False, tol)
+        x, lam, flag, rt = daqp_k(H, g, A, bu, bl, np.concatenate((lx, la)), have_warm, settings)
+        n_qp += 1
+        n_retry += rt
+        if flag != 1 or not np.all(np.isfinite(x)):
+            return z, np.zeros(nz), np.zeros(na), 1, flag, it, n_qp, n_retry
+        lx, la = lam[:nz].copy(), lam[nz:].copy()
+        have_warm = True
+        step = x - z
+        if np.abs(step).max() <= tol * (1.0 + np.abs(x).max()):
+            return x, lx, la, 0, 1, it, n_qp, n_retry
+        alpha, z_new = 1.0, x
+        r_new = _gn_residual(kind, z_new, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+        f_new = merit(Q, q, lin, z_new, r_new)
+        feasible = it > 1 or rows_hold(A, z, lba, uba)
+        while feasible and f_new > f + 1e-12 * abs(f) and alpha > 1.0 / 32.0:
+            alpha *= 0.5
+            z_new = z + alpha * step
+            r_new = _gn_residual(kind, z_new, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+            f_new = merit(Q, q, lin, z_new, r_new)
+        z, r, f = z_new, r_new, f_new
+        have_qp = alpha == 1.0
+    return z, lx, la, 2, 1, max_iter, n_qp, n_retry
+
+
 class Residual(Protocol):
     """The nonlinear residual of a sub-problem: ``r(z)`` and ``(J, curvature)`` at z."""
 
@@ -587,6 +776,11 @@ def gauss_newton(
     warm start (it also restores feasibility and may raise the cost: backtracking it only
     crawled, 1/32 of the way per iteration, 20 iterations measured).
     """
+    compiled = COMPILED_GN[0] and qp.plugin == "daqp" and daqp_compiled_available()
+    if compiled and (nl is None or isinstance(nl, (LatResidual, LonResidual))):
+        return _gauss_newton_compiled(
+            qp, Q, q, lin, nl, A, lba, uba, lbx, ubx, z0, lam_x0, lam_a0, max_iter, tol
+        )
     z = np.clip(z0, lbx, ubx)
     lx, la = lam_x0, lam_a0
     if nl is None:
@@ -626,3 +820,50 @@ def gauss_newton(
     lx = np.zeros_like(z) if lx is None else lx
     la = np.zeros(A.shape[0]) if la is None else la
     return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", max_iter)
+
+
+_SETTINGS: list[FloatArray] = []
+_E1 = np.zeros(1)
+_E2 = np.zeros((1, 1))
+
+
+def _gauss_newton_compiled(
+    qp: DenseQp,
+    Q: FloatArray,
+    q: FloatArray,
+    lin: FloatArray,
+    nl: LatResidual | LonResidual | None,
+    A: FloatArray,
+    lba: FloatArray,
+    uba: FloatArray,
+    lbx: FloatArray,
+    ubx: FloatArray,
+    z0: FloatArray,
+    lam_x0: FloatArray | None,
+    lam_a0: FloatArray | None,
+    max_iter: int,
+    tol: float,
+) -> GnResult:
+    """``gauss_newton`` in one compiled call (``gauss_newton_k``): ~25 Python calls fewer per step."""
+    if not _SETTINGS:
+        _SETTINGS.append(daqp_settings_k())
+    warm = lam_x0 is not None and lam_a0 is not None
+    lx0 = np.asarray(lam_x0, dtype=np.float64) if warm else np.zeros(z0.shape[0])
+    la0 = np.asarray(lam_a0, dtype=np.float64) if warm else np.zeros(A.shape[0])
+    kind, psi0, Ml, s5a = 0, 0.0, _E2, _E1
+    bx, Mx, bv, Mv, lead, s3, feat = _E1, _E2, _E1, _E2, _E1, 0.0, _E1
+    if isinstance(nl, LatResidual):
+        kind, psi0, Ml, s5a = 1, float(nl.psi0), nl.Ml, nl.s5a
+    elif isinstance(nl, LonResidual):
+        kind, bx, Mx, bv, Mv, lead, s3, feat = 2, nl.bx, nl.Mx, nl.bv, nl.Mv, nl.lead, float(nl.s3), nl.feat
+    z, lx, la, code, flag, it, n_qp, n_retry = gauss_newton_k(
+        kind, Q, q, lin, A, lba, uba, lbx, ubx, np.asarray(z0, dtype=np.float64), lx0, la0, warm,
+        int(max_iter), float(tol), psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, _SETTINGS[0],
+    )  # fmt: skip
+    qp.n_solved += n_qp
+    qp.n_retried_cold += n_retry
+    if code == 1:
+        return GnResult(z, lx, la, False, f"QP: daqp exit flag {flag}", it)
+    if code == 2:
+        return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", it)
+    return GnResult(z, lx, la, True, "ok", it)
