@@ -334,13 +334,55 @@ def bench_pool(
     }
 
 
+def bench_compiled(weights: TrajectoryWeights, n_vehicles: int, cycles: int = 10) -> dict[str, Any]:
+    """Median 0.5 s cycle of one predictor with the compiled solve (``solve_condensed_k``) vs the
+    Python Gauss-Newton loop (``condensed.COMPILED_GN`` off), same scene as ``bench_cycle``, no
+    budgets, alternately cycle by cycle (the ratio is the median of the pairs')."""
+    from yieldpred_ros.core.trajectory import condensed
+
+    kept: list[Any] = []
+    bench_cycle(weights, n_vehicles, kept)
+    _, states, _ = kept
+    mp = kept[0].map
+    cfg = PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0)
+    preds = {k: TrajectoryPredictor(weights, mp, cfg) for k in ("compiled", "python")}
+    times: dict[str, list[float]] = {k: [] for k in preds}
+    try:
+        t = states[0].stamp_s
+        for c in range(cycles + 2):
+            for name, pred in preds.items():
+                condensed.COMPILED_GN[0] = name == "compiled"
+                for j in range(5):
+                    pred.observe([dataclasses.replace(s, stamp_s=t + 0.5 * c + 0.1 * j) for s in states])
+                now = t + 0.5 * c + 0.4
+                ss = [dataclasses.replace(s, stamp_s=now) for s in states]
+                t0 = time.perf_counter()
+                pred.predict(ss, {}, now)
+                if c >= 2:
+                    times[name].append(time.perf_counter() - t0)
+                pred.expire(now)
+    finally:
+        condensed.COMPILED_GN[0] = True
+    ms_c, ms_p = (float(np.median(times[k])) * 1e3 for k in ("compiled", "python"))
+    ratios = [p / c for p, c in zip(times["python"], times["compiled"], strict=True)]
+    return {
+        "n_vehicles": len(states),
+        "compiled_cycle_ms_median": ms_c,
+        "python_loop_cycle_ms_median": ms_p,
+        "speedup_median_of_pairs": float(np.median(ratios)),
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--problems", type=int, default=200, help="random problems for the solver benchmark")
     ap.add_argument("--train-trajectories", type=int, default=60, help="yellow trajectories for IRL")
     ap.add_argument("--vehicles", type=int, default=200, help="vehicles in the predictor cycle benchmark")
     ap.add_argument(
-        "--skip", nargs="*", default=[], choices=["solve", "train", "cycle", "pool", "uncertainty"]
+        "--skip",
+        nargs="*",
+        default=[],
+        choices=["solve", "train", "cycle", "compiled", "pool", "uncertainty"],
     )
     ap.add_argument("--out", type=Path, default=None, help="directory for bench_trajectory.json + weights")
     args = ap.parse_args()
@@ -355,6 +397,9 @@ def main() -> int:
     if "cycle" not in args.skip:
         res["cycle"] = bench_cycle(weights, args.vehicles)
         print("cycle", json.dumps(res["cycle"]), flush=True)
+    if "compiled" not in args.skip:
+        res["compiled"] = bench_compiled(weights, args.vehicles)
+        print("compiled", json.dumps(res["compiled"]), flush=True)
     if "pool" not in args.skip:
         res["pool"] = bench_pool(weights, args.vehicles)
         print("pool", json.dumps(res["pool"]), flush=True)

@@ -262,7 +262,7 @@ def test_traj_compiled_daqp_call_matches_daqp_python() -> None:
 
 
 def test_traj_compiled_gauss_newton_matches_python_loop() -> None:
-    """The compiled Gauss-Newton (gauss_newton_k) takes the Python loop's steps exactly."""
+    """The compiled solve (solve_condensed_k, gauss_newton_k) takes the Python loop's steps exactly."""
     from yieldpred_ros.core.trajectory import condensed
 
     opt = TrajectoryOptimizer()

@@ -696,6 +696,145 @@ def gauss_newton_k(
     return z, lx, la, 2, 1, max_iter, n_qp, n_retry
 
 
+@njit(cache=True)
+def solve_condensed_k(
+    x0: float,
+    y0: float,
+    v0: float,
+    a0: float,
+    psi0: float,
+    v_lim: float,
+    w: FloatArray,
+    x_queue: float,
+    tau: float,
+    v_ceiling: float,
+    has: float,
+    lead: FloatArray,
+    mask: FloatArray,
+    cap: FloatArray,
+    a_fix: FloatArray,
+    a_rel: FloatArray,
+    lat_warm: bool,
+    lat_primal0: FloatArray,
+    lat_lam0: FloatArray,
+    lon_warm: bool,
+    lon_primal0: FloatArray,
+    lon_lam_g0: FloatArray,
+    lon_lam_x0: FloatArray,
+    Ml: FloatArray,
+    MltMl: FloatArray,
+    Ml_sum: FloatArray,
+    lat_limits: FloatArray,
+    Ma: FloatArray,
+    Mv: FloatArray,
+    ShMv: FloatArray,
+    MvtMv: FloatArray,
+    limits: FloatArray,
+    feat: FloatArray,
+    max_iter: int,
+    tol: float,
+    settings: FloatArray,
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, IntArray,
+]:  # fmt: skip
+    """One whole condensed solve (``TrajectoryOptimizer._solve_condensed``'s steps) in one call.
+
+    Lateral then longitudinal Gauss-Newton, warm starts unpacked from and packed into the
+    multiple-shooting layout. Returns x, y, v, a, psi, jerk, omega, slack, the longitudinal
+    primal, row and bound multipliers, the lateral primal and multipliers (stage-major), and
+    ``info`` = (lateral status, its QP flag, iterations, longitudinal status, flag, iterations,
+    QPs solved, warm starts retried cold) with the statuses of ``gauss_newton_k``.
+    """
+    n = Ml.shape[0]
+    e1 = np.zeros(1)
+    e2 = np.zeros((1, 1))
+    info = np.zeros(8, np.int64)
+    # 1. lateral
+    Ql, ql, lba_l, uba_l, lbx_l, ubx_l = lat_setup(psi0, w, MltMl, Ml_sum, lat_limits)
+    c5 = w[4] / n
+    kind_l = 1 if (c5 > 0.0 and np.any(a_fix != 0.0)) else 0
+    if lat_warm:
+        om0 = lat_primal0[0::2].copy()
+        lx0, la0 = lat_lam0[0::2].copy(), lat_lam0[1::2].copy()
+    else:
+        om0, lx0, la0 = np.zeros(n), np.zeros(n), np.zeros(n)
+    omega, lat_lx, lat_la, st, fl, it, nq, nr = gauss_newton_k(
+        kind_l, Ql, ql, np.zeros(n), Ml, lba_l, uba_l, lbx_l, ubx_l, om0, lx0, la0, lat_warm, max_iter, tol,
+        psi0, Ml, math.sqrt(c5) * a_fix, e1, e2, e1, e2, e1, 0.0, e1, settings,
+    )  # fmt: skip
+    info[0], info[1], info[2], info[6], info[7] = st, fl, it, nq, nr
+    psi = psi0 + Ml @ omega
+    # 2. longitudinal
+    Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx = lon_setup(
+        x0, v0, a0, v_lim, w, psi0, psi, mask, cap, x_queue, tau, Ma, Mv, ShMv, MvtMv, limits
+    )
+    uba[:n] = v_ceiling - bv
+    s3 = math.sqrt(w[2] / n) * has
+    K = idx.shape[0]
+    if lon_warm:
+        j0 = lon_primal0[0::5].copy()
+        lxm = lon_lam_x0.reshape((n, 5))
+        lgm = lon_lam_g0.reshape((n, 4))
+        lxl = np.empty(n + K)
+        lxl[:n] = lxm[:, 0]
+        lal = np.empty(2 * n + K)
+        lal[:n] = lxm[:, 2]
+        lal[n : 2 * n] = lxm[:, 3]
+        for k in range(K):
+            lxl[n + k] = lxm[idx[k], 4]
+            lal[2 * n + k] = lgm[idx[k], 3]
+    else:
+        prev = np.empty(n)
+        prev[0] = a0
+        prev[1:] = a_rel[:-1]
+        j0 = (a_rel - prev) / tau
+        lxl, lal = np.zeros(n + K), np.zeros(2 * n + K)
+    z0 = np.empty(n + K)
+    z0[:n] = j0
+    for k in range(K):
+        i = idx[k]
+        z0[n + k] = max(bx[i] + Mx[i] @ j0 - cap[i], 0.0)
+    kind = 2 if s3 > 0.0 else 0
+    z, lon_lx, lon_la, st, fl, it, nq, nr = gauss_newton_k(
+        kind, Q, q, lin, A, lba, uba, lbx, ubx, z0, lxl, lal, lon_warm, max_iter, tol,
+        0.0, e2, e1, bx, Mx, bv, Mv, lead, s3, feat, settings,
+    )  # fmt: skip
+    info[3], info[4], info[5] = st, fl, it
+    info[6] += nq
+    info[7] += nr
+    x, y, v, a, jerk, slack, primal, lam_g, lam_x = lon_finish(
+        z, lon_lx, lon_la, idx, a0, v0, y0, tau, bv, bx, Ma, Mv, Mx, psi0, psi
+    )
+    lat_primal = np.empty((n, 2))
+    lat_primal[:, 0], lat_primal[:, 1] = omega, psi
+    lat_lam = np.empty((n, 2))
+    lat_lam[:, 0], lat_lam[:, 1] = lat_lx, lat_la
+    return (
+        x, y, v, a, psi, jerk, omega, slack, primal, lam_g, lam_x, lat_primal.reshape(-1),
+        lat_lam.reshape(-1), info,
+    )  # fmt: skip
+
+
+def gn_status(code: int, flag: int) -> tuple[bool, str]:
+    """(ok, status) of a ``gauss_newton_k`` status code, worded as ``gauss_newton``'s."""
+    if code == 1:
+        return False, f"QP: daqp exit flag {flag}"
+    if code == 2:
+        return False, "Maximum_Iterations_Exceeded"
+    return True, "ok"
+
+
+def compiled_settings() -> FloatArray:
+    """DAQP's default settings for the compiled kernels (built once per process)."""
+    if not _SETTINGS:
+        _SETTINGS.append(daqp_settings_k())
+    return _SETTINGS[0]
+
+
+_SETTINGS: list[FloatArray] = []
+
+
 class Residual(Protocol):
     """The nonlinear residual of a sub-problem: ``r(z)`` and ``(J, curvature)`` at z."""
 
@@ -822,7 +961,6 @@ def gauss_newton(
     return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", max_iter)
 
 
-_SETTINGS: list[FloatArray] = []
 _E1 = np.zeros(1)
 _E2 = np.zeros((1, 1))
 
@@ -845,8 +983,6 @@ def _gauss_newton_compiled(
     tol: float,
 ) -> GnResult:
     """``gauss_newton`` in one compiled call (``gauss_newton_k``): ~25 Python calls fewer per step."""
-    if not _SETTINGS:
-        _SETTINGS.append(daqp_settings_k())
     warm = lam_x0 is not None and lam_a0 is not None
     lx0 = np.asarray(lam_x0, dtype=np.float64) if warm else np.zeros(z0.shape[0])
     la0 = np.asarray(lam_a0, dtype=np.float64) if warm else np.zeros(A.shape[0])
@@ -858,12 +994,9 @@ def _gauss_newton_compiled(
         kind, bx, Mx, bv, Mv, lead, s3, feat = 2, nl.bx, nl.Mx, nl.bv, nl.Mv, nl.lead, float(nl.s3), nl.feat
     z, lx, la, code, flag, it, n_qp, n_retry = gauss_newton_k(
         kind, Q, q, lin, A, lba, uba, lbx, ubx, np.asarray(z0, dtype=np.float64), lx0, la0, warm,
-        int(max_iter), float(tol), psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, _SETTINGS[0],
+        int(max_iter), float(tol), psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, compiled_settings(),
     )  # fmt: skip
     qp.n_solved += n_qp
     qp.n_retried_cold += n_retry
-    if code == 1:
-        return GnResult(z, lx, la, False, f"QP: daqp exit flag {flag}", it)
-    if code == 2:
-        return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", it)
-    return GnResult(z, lx, la, True, "ok", it)
+    ok, status = gn_status(code, flag)
+    return GnResult(z, lx, la, ok, status, it)

@@ -53,14 +53,19 @@ import numpy as np
 
 from yieldpred_ros.core.errors import ConfigError
 from yieldpred_ros.core.trajectory.condensed import (
+    COMPILED_GN,
     DenseQp,
     LatResidual,
     LonResidual,
+    compiled_settings,
+    daqp_compiled_available,
     gauss_newton,
+    gn_status,
     lat_setup,
     lon_finish,
     lon_setup,
     single_threaded_blas,
+    solve_condensed_k,
 )
 from yieldpred_ros.core.trajectory.features import (
     NO_LEADER_REAR_M,
@@ -411,6 +416,7 @@ class TrajectoryOptimizer:
         self._MltMl = self._Ml.T @ self._Ml
         self._Ml_sum = self._Ml.sum(axis=0)
         self._eye = np.eye(n)
+        self._empty = np.zeros(0)
         fc = cfg.features
         self._feat = np.array([fc.v_min_mps, fc.v_blend_mps, fc.gap_smoothing_m, fc.headway_floor_m])
         limits = (cfg.jerk_regulariser, cfg.cap_penalty, cfg.a_min_mps2, cfg.a_max_mps2, cfg.jerk_max_mps3)
@@ -674,6 +680,8 @@ class TrajectoryOptimizer:
         w = np.maximum(np.asarray(inp.weights, dtype=np.float64), 0.0)
         lon_w = warm.lon if warm is not None and warm.lon[0].shape == (self.LON_W * n,) else None
         lat_w = warm.lat if warm is not None and warm.lat[0].shape == (self.LAT_W * n,) else None
+        if COMPILED_GN[0] and self.qp.plugin == "daqp" and daqp_compiled_available():
+            return self._solve_compiled(inp, v0, a0, psi0, w, lon_w, lat_w, t0)
 
         # 1. lateral: psi = psi0 + Ml omega; f5's a sin(psi) is the only nonlinear residual
         if lon_w is not None:
@@ -766,6 +774,49 @@ class TrajectoryOptimizer:
         return _solution(
             (x, y, v, a, psi), (lat.ok, lat.status), (lon.ok, lon.status), finite,
             lat.iterations + lon.iterations, dt, warm_out, lambda: self.full_cost(traj, inp),
+        )  # fmt: skip
+
+    def _solve_compiled(
+        self,
+        inp: ProblemInput,
+        v0: float,
+        a0: float,
+        psi0: float,
+        w: FloatArray,
+        lon_w: tuple[FloatArray, FloatArray, FloatArray] | None,
+        lat_w: tuple[FloatArray, FloatArray, FloatArray] | None,
+        t0: float,
+    ) -> Solution:
+        """``_solve_condensed`` as one compiled call (``solve_condensed_k``); the same steps."""
+        cfg, n, tau = self.config, self.n, self.config.dt_s
+        st_cfg = cfg.solver
+        a_rel = _released_accel(a0, n, cfg)
+        a_fix = lon_w[0].reshape(n, self.LON_W)[:, 3].copy() if lon_w is not None else a_rel
+        has, lead = self._lead(inp)
+        mask, cap = self._mask_cap(inp)
+        e = self._empty
+        c = np.ascontiguousarray  # one compiled specialisation, whatever layout a warm start has
+        lon0 = tuple(c(u, dtype=np.float64) for u in lon_w) if lon_w is not None else (e, e, e)
+        lat0 = tuple(c(u, dtype=np.float64) for u in lat_w) if lat_w is not None else (e, e, e)
+        out = solve_condensed_k(
+            float(inp.x0), float(inp.y0), v0, a0, psi0, float(inp.v_lim), w, float(inp.x_queue), tau,
+            speed_ceiling(v0, a0, float(inp.v_lim), cfg), has, lead, mask, cap, a_fix, a_rel,
+            lat_w is not None, lat0[0], lat0[2], lon_w is not None, lon0[0], lon0[1], lon0[2],
+            self._Ml, self._MltMl, self._Ml_sum, self._lat_limits, self._Ma, self._Mv, self._ShMv,
+            self._MvtMv, self._limits, self._feat, int(st_cfg.max_iter), float(st_cfg.tol),
+            compiled_settings(),
+        )  # fmt: skip
+        x, y, v, a, psi, jerk, omega, slack, primal, lam_g, lam_x, lat_primal, lat_lam, info = out
+        self.qp.n_solved += int(info[6])
+        self.qp.n_retried_cold += int(info[7])
+        lat_ok = gn_status(int(info[0]), int(info[1]))
+        lon_ok = gn_status(int(info[3]), int(info[4]))
+        warm_out = WarmStart((primal, lam_g, lam_x), (lat_primal, np.zeros(n), lat_lam))
+        traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi)))
+        return _solution(
+            (x, y, v, a, psi), lat_ok, lon_ok, finite, int(info[2] + info[5]), time.perf_counter() - t0,
+            warm_out, lambda: self.full_cost(traj, inp),
         )  # fmt: skip
 
 
