@@ -191,6 +191,24 @@ def soak(
         counts["trajectories"] += n
         counts["fallbacks"] += n_fallback
 
+    # what the trajectory node says about itself, 1 Hz: its longest cycle (wall time of one
+    # predict + publish, over the node's last 200 cycles) and its input ages' maximum over the
+    # last second, so a latency tail can be traced to its cause
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if not status.name.endswith("trajectory"):
+                continue
+            for kv in status.values:
+                key = {"trajectory max [ms]": "traj_cycle_ms"}.get(kv.key)
+                if key is None and kv.key.startswith("input age") and kv.key.endswith("max [s]"):
+                    key = "traj_input_age_s"
+                if key is not None:
+                    with contextlib.suppress(ValueError):
+                        minute.setdefault(key, []).append(float(kv.value))
+
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, qos.DIAGNOSTICS_QOS)
     node.create_subscription(t.IntentionArray, topics.INTENTIONS, on_intentions, qos.INTENTIONS_QOS, raw=True)
     node.create_subscription(
         t.PredictedTrajectoryArray,
@@ -241,6 +259,10 @@ def soak(
                     "intentions_p99_ms": 1e3 * _p(minute["int"], 0.99),
                     "trajectories_p99_s": _p(minute["traj"], 0.99),
                     "trajectory_cycles": float(len(minute["traj"])),
+                    "trajectory_cycle_max_ms": max(minute.get("traj_cycle_ms", []), default=float("nan")),
+                    "trajectory_input_age_max_s": max(
+                        minute.get("traj_input_age_s", []), default=float("nan")
+                    ),
                     "rss_mb": _rss_mb(proc.pid),
                 }
                 rows.append(row)
