@@ -141,6 +141,7 @@ def soak(
     workers: int | None = None,
     intersections: int = 1,
     max_vehicles: int | None = None,
+    extra_params: list[str] | None = None,
 ) -> dict[str, object]:
     import rclpy
     from rclpy.context import Context
@@ -155,10 +156,12 @@ def soak(
     if not isolate:
         cmd += ["--one-process"]
     params = [("workers", workers), ("max_vehicles", max_vehicles)]
-    if any(v is not None for _, v in params):
+    if any(v is not None for _, v in params) or extra_params:
         cmd += ["--ros-args"]
         for name, value in params:
             cmd += ["-p", f"{name}:={value}"] if value is not None else []
+        for item in extra_params or []:
+            cmd += ["-p", item]
     the_map, spats, traffic = _scene(intersections)
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
@@ -288,6 +291,7 @@ def soak(
         "workers": workers if workers is not None else "parameter default",
         "intersections": intersections,
         "max_vehicles": max_vehicles if max_vehicles is not None else "parameter default",
+        "params": list(extra_params or []),
         "frames_sent": sent_total,
         "intention_frames_lost": lost,
         "intentions_p99_ms_worst_minute": max((r["intentions_p99_ms"] for r in rows), default=float("nan")),
@@ -319,8 +323,19 @@ def main() -> int:
     ap.add_argument(
         "--max-vehicles", type=int, default=None, help="the trajectory node's max_vehicles parameter"
     )
+    ap.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="a node parameter for `yieldpred run --ros-args -p` (repeatable), e.g. cycle_budget_s:=0.35",
+    )
     ap.add_argument("--out", type=Path, default=None, help="also write the summary as JSON here")
     args = ap.parse_args()
+    bad = [p for p in args.param if ":=" not in p]
+    if bad:
+        print(f"soak: --param {bad[0]!r} is not NAME:=VALUE", file=sys.stderr)
+        return 1
     if not (args.minutes >= 1.0 and args.vehicles >= 1):
         print("soak: --minutes must be >= 1 and --vehicles >= 1", file=sys.stderr)
         return 1
@@ -332,6 +347,7 @@ def main() -> int:
         args.workers,
         args.intersections,
         args.max_vehicles,
+        args.param,
     )
     summary = {k: v for k, v in result.items() if k != "per_minute"}
     print(json.dumps(summary, indent=1))
