@@ -100,19 +100,6 @@ def test_traj_budget_exhausted_gives_flagged_cv(scene: SyntheticScene) -> None:
     )
 
 
-def test_traj_budget_counts_from_the_cycle_start_it_is_given(scene: SyntheticScene) -> None:
-    """A pool worker asked 1 s after the cycle began (budget 0.45 s) has nothing left: flagged CV;
-    asked at once, it solves."""
-    import time
-
-    pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(cycle_budget_s=0.45))
-    states = _states(scene, 20.0)
-    late = pred.predict(states, {}, 20.0, cycle_start_monotonic=time.monotonic() - 1.0)
-    assert late and all(tj.fallback and "budget" in tj.status for tj in late)
-    on_time = pred.predict(states, {}, 20.0, cycle_start_monotonic=time.monotonic())
-    assert not any(tj.fallback for tj in on_time)
-
-
 def test_traj_leader_prediction_shorter_than_horizon_is_extended() -> None:
     s = np.array([1.0, 2.0, 3.0])
     out = extend_to_horizon(s, 10.0, 6, 0.1)

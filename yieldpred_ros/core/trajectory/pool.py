@@ -18,9 +18,8 @@ What keeps the pool's predictions equal to one predictor's (``test_pool``):
 * observations, expiries and resets reach a worker in the order they were made (queued and sent
   with its next request).
 
-Differences that remain: the cycle budget (wall time) runs in every worker at once, from the
-pool's cycle start (so a worker that starts late still ends by the same deadline), and a worker
-that dies or does not answer within ``reply_timeout_s`` is restarted; its vehicles get flagged
+Differences that remain: the cycle budget (wall time) is per worker, and a worker that dies or
+does not answer within ``reply_timeout_s`` is restarted; its vehicles get flagged
 constant-velocity predictions that cycle ("pool worker ...") and start over (lambda 0.5, cold
 solves), as do the lanes it held.
 """
@@ -98,7 +97,7 @@ def _run_ops(pred: TrajectoryPredictor, ops: Sequence[tuple[Any, ...]]) -> list[
         elif kind == "take":
             out.append(pred.take_vehicles(op[1]))
         elif kind == "predict":
-            trajs = pred.predict(op[1], op[2], op[3], op[4] if len(op) > 4 else None)
+            trajs = pred.predict(op[1], op[2], op[3])
             out.append((trajs, pred.last_stats, pred.last_solve_ms))
         else:
             raise ValueError(f"unknown pool operation {kind!r}")
@@ -265,7 +264,6 @@ class PredictorPool:
         self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
     ) -> list[PredictedTrajectory]:
         t0 = time.perf_counter()
-        started = time.monotonic()  # every worker's budgets count from here (one deadline)
         self.last_problem = None
         self._restart_dead()
         share = self._assign(states)
@@ -280,11 +278,11 @@ class PredictorPool:
                     s.vehicle_id: intentions[s.vehicle_id] for s in parts[i] if s.vehicle_id in intentions
                 }
                 try:
-                    r.send([*self._flush(r), ("predict", parts[i], mine, now_s, started)])
+                    r.send([*self._flush(r), ("predict", parts[i], mine, now_s)])
                     asked[i] = None
                 except OSError as exc:
                     asked[i] = f"send failed ({type(exc).__name__})"
-        out = self.local.predict(parts[0], intentions, now_s, started) if parts[0] else []
+        out = self.local.predict(parts[0], intentions, now_s) if parts[0] else []
         stats = [self.local.last_stats] if parts[0] else []
         solve_ms = [self.local.last_solve_ms] if parts[0] else []
         for i, unsent in asked.items():

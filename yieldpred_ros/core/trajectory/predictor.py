@@ -295,31 +295,16 @@ class TrajectoryPredictor:
 
     # -- prediction ---------------------------------------------------------------------------
     def predict(
-        self,
-        states: Sequence[ApproachState],
-        intentions: Mapping[int, IntentionEstimate],
-        now_s: float,
-        cycle_start_monotonic: float | None = None,
+        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
     ) -> list[PredictedTrajectory]:
-        """One cycle: every vehicle's modes, front to back per lane, then the lambda updates.
-
-        ``cycle_start_monotonic`` (``time.monotonic()``, the same clock in every process): when
-        the cycle began for whoever asked. The wall-time budgets count from then, not from this
-        call, so a pool worker that starts late (it was busy, or starved of CPU) still ends by
-        the cycle's deadline instead of a whole budget after it."""
+        """One cycle: every vehicle's modes, front to back per lane, then the lambda updates."""
         with single_threaded_blas():  # once per cycle, not once per solve
-            return self._predict(states, intentions, now_s, cycle_start_monotonic)
+            return self._predict(states, intentions, now_s)
 
     def _predict(
-        self,
-        states: Sequence[ApproachState],
-        intentions: Mapping[int, IntentionEstimate],
-        now_s: float,
-        cycle_start_monotonic: float | None = None,
+        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
     ) -> list[PredictedTrajectory]:
         t_cycle = time.perf_counter()
-        if cycle_start_monotonic is not None:  # the budgets began when the cycle did
-            t_cycle -= max(time.monotonic() - cycle_start_monotonic, 0.0)
         cfg, n, dt = self.config, self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
         lanes: dict[tuple[int, int, int, int], list[ApproachState]] = defaultdict(list)
         for s in states:
