@@ -133,6 +133,9 @@ def _count_trajectories(data: bytes) -> tuple[int, int]:
     return n, fallbacks
 
 
+_PHASES = ("traj_loop_ms", "traj_lambda_ms", "traj_uncertainty_ms", "traj_pool_wait_ms", "traj_publish_ms")
+
+
 def soak(
     minutes: float,
     n: int,
@@ -195,8 +198,9 @@ def soak(
         counts["fallbacks"] += n_fallback
 
     # what the trajectory node says about itself, 1 Hz: its longest cycle (wall time of one
-    # predict + publish, over the node's last 200 cycles) and its input ages' maximum over the
-    # last second, so a latency tail can be traced to its cause
+    # predict, over the node's last 200 cycles), the phases of the last cycle (vehicle loop,
+    # lambda updates, covariances, waiting for the pool, publishing; sampled once a second)
+    # and its input ages' maximum over the last second, so a latency tail can be traced
     from diagnostic_msgs.msg import DiagnosticArray
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -204,7 +208,14 @@ def soak(
             if not status.name.endswith("trajectory"):
                 continue
             for kv in status.values:
-                key = {"trajectory max [ms]": "traj_cycle_ms"}.get(kv.key)
+                key = {
+                    "trajectory max [ms]": "traj_cycle_ms",
+                    "predictor loop_ms": "traj_loop_ms",
+                    "predictor lambda_ms": "traj_lambda_ms",
+                    "predictor uncertainty_ms": "traj_uncertainty_ms",
+                    "predictor pool_wait_ms": "traj_pool_wait_ms",
+                    "publishing last cycle [ms]": "traj_publish_ms",
+                }.get(kv.key)
                 if key is None and kv.key.startswith("input age") and kv.key.endswith("max [s]"):
                     key = "traj_input_age_s"
                 if key is not None:
@@ -263,6 +274,10 @@ def soak(
                     "trajectories_p99_s": _p(minute["traj"], 0.99),
                     "trajectory_cycles": float(len(minute["traj"])),
                     "trajectory_cycle_max_ms": max(minute.get("traj_cycle_ms", []), default=float("nan")),
+                    **{
+                        f"trajectory_{k[5:]}_max": max(minute.get(k, []), default=float("nan"))
+                        for k in _PHASES
+                    },
                     "trajectory_input_age_max_s": max(
                         minute.get("traj_input_age_s", []), default=float("nan")
                     ),

@@ -231,7 +231,7 @@ def test_traj_speed_ceiling_never_below_what_the_vehicle_reaches() -> None:
 def test_traj_compiled_daqp_call_matches_daqp_python() -> None:
     """DAQP's C API called from numba (structs filled by hand) answers as daqp.solve, cold and warm.
 
-    A wrong struct layout gives garbage or a crash, not a round-off difference.
+    Bit for bit: a wrong struct layout, or memory freed too early, shows as a difference.
     """
     import daqp
 
@@ -251,14 +251,19 @@ def test_traj_compiled_daqp_call_matches_daqp_python() -> None:
         x_ref, _, flag_ref, info = daqp.solve(H, f, A, bu, bl)
         x, lam, flag, _ = daqp_k(H, f, A, bu, bl, np.zeros(n + m_rows), False, settings)
         assert flag == flag_ref == 1
-        np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(lam, info["lam"], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(x, x_ref)
+        np.testing.assert_array_equal(lam, info["lam"])
         # warm: a perturbed problem from the first one's multipliers
         x_ref2, _, flag_ref2, info2 = daqp.solve(H, f + 0.3, A, bu, bl, dual_start=info["lam"])
         x2, lam2, flag2, _ = daqp_k(H, f + 0.3, A, bu, bl, info["lam"].copy(), True, settings)
         assert flag2 == flag_ref2
-        np.testing.assert_allclose(x2, x_ref2, rtol=0, atol=1e-12)  # round-off only (seen: 3e-16)
-        np.testing.assert_allclose(lam2, info2["lam"], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(x2, x_ref2)
+        np.testing.assert_array_equal(lam2, info2["lam"])
+        # the same call again gives the same bits (it did not while numba freed the sense
+        # array before DAQP read it: 2 % of repeats differed)
+        for _ in range(3):
+            again = daqp_k(H, f + 0.3, A, bu, bl, info["lam"].copy(), True, settings)[0]
+            np.testing.assert_array_equal(again, x2)
 
 
 def test_traj_compiled_gauss_newton_matches_python_loop() -> None:

@@ -560,17 +560,21 @@ def _daqp_once(
     sense = np.zeros(m, np.int32)
     x = np.zeros(n)
     lam = np.zeros(m)
-    prob = np.zeros(10, np.int64)
+    prob = np.zeros(32, np.int64)  # 80 bytes used; zeros past them whatever the version adds
     pi = prob.view(np.int32)
     pi[0], pi[1], pi[2] = n, m, m - A.shape[0]
     prob[2], prob[3], prob[4] = H.ctypes.data, g.ctypes.data, A.ctypes.data
     prob[5], prob[6], prob[7] = bu.ctypes.data, bl.ctypes.data, sense.ctypes.data
-    res = np.zeros(8, np.int64)
+    res = np.zeros(16, np.int64)  # 64 bytes used
     res[0], res[1] = x.ctypes.data, lam.ctypes.data
     if warm:
         _c_dual_init(prob.ctypes.data, lam0.ctypes.data)
     _c_quadprog(res.ctypes.data, prob.ctypes.data, settings.ctypes.data)
-    return x, lam, int(res.view(np.int32)[8])
+    # numba frees an array after its last use, and an address taken with .ctypes.data is not a
+    # use: without these reads after the call, ``sense`` (and ``prob``) could be freed before
+    # DAQP reads them (seen: 2 % of repeated solves differed, and a pool test failed at random)
+    keep = prob[0] + (sense[0] if m > 0 else 0)
+    return x, lam, int(res.view(np.int32)[8]) + 0 * int(keep)
 
 
 @njit(cache=True)

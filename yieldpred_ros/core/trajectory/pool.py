@@ -285,6 +285,7 @@ class PredictorPool:
         out = self.local.predict(parts[0], intentions, now_s) if parts[0] else []
         stats = [self.local.last_stats] if parts[0] else []
         solve_ms = [self.local.last_solve_ms] if parts[0] else []
+        t_wait = time.perf_counter()
         for i, unsent in asked.items():
             r = self._remotes[i - 1]
             reply: tuple[str, Any] = ("error", unsent) if unsent else r.recv(self.reply_timeout_s)
@@ -300,7 +301,9 @@ class PredictorPool:
             out.extend(fb)
             stats.append(PredictorStats(n_vehicles=len(parts[i]), n_fallbacks=len(fb)))
         self.last_solve_ms = np.concatenate(solve_ms) if solve_ms else np.zeros(0)
-        self.last_stats = _merge(stats, self.last_solve_ms, (time.perf_counter() - t0) * 1e3)
+        self.last_stats = _merge(
+            stats, self.last_solve_ms, (time.perf_counter() - t0) * 1e3, (time.perf_counter() - t_wait) * 1e3
+        )
         return out
 
     # -- internals ------------------------------------------------------------------------------
@@ -412,8 +415,16 @@ class PredictorPool:
                     self._lost(i, f"pool worker {i} did not start within {START_TIMEOUT_S:g} s")
 
 
-def _merge(stats: Iterable[PredictorStats], solve_ms: np.ndarray, cycle_ms: float) -> PredictorStats:
+def _merge(
+    stats: Iterable[PredictorStats], solve_ms: np.ndarray, cycle_ms: float, wait_ms: float = math.nan
+) -> PredictorStats:
+    """One cycle's stats over the workers: counts summed, phase times the slowest worker's."""
     st = list(stats)
+
+    def slowest(name: str) -> float:
+        vals = [getattr(s, name) for s in st if math.isfinite(getattr(s, name))]
+        return max(vals) if vals else math.nan
+
     return PredictorStats(
         n_vehicles=sum(s.n_vehicles for s in st),
         n_solves=sum(s.n_solves for s in st),
@@ -424,4 +435,8 @@ def _merge(stats: Iterable[PredictorStats], solve_ms: np.ndarray, cycle_ms: floa
         solve_ms_median=float(np.median(solve_ms)) if len(solve_ms) else math.nan,
         solve_ms_max=float(np.max(solve_ms)) if len(solve_ms) else math.nan,
         cycle_ms=cycle_ms,
+        loop_ms=slowest("loop_ms"),
+        lambda_ms=slowest("lambda_ms"),
+        uncertainty_ms=slowest("uncertainty_ms"),
+        pool_wait_ms=wait_ms,
     )

@@ -113,6 +113,14 @@ class PredictorStats:
     solve_ms_median: float = math.nan
     solve_ms_max: float = math.nan
     cycle_ms: float = math.nan
+    loop_ms: float = math.nan
+    """Wall time of the vehicle loop (every mode's solve or fallback)."""
+    lambda_ms: float = math.nan
+    """Wall time of the lambda updates after it (``lambda_budget_s``, ``min_lambda_updates``)."""
+    uncertainty_ms: float = math.nan
+    """Wall time of the position covariances."""
+    pool_wait_ms: float = math.nan
+    """In a pool: time waiting for the other workers' answers after this process's own share."""
 
 
 @dataclass
@@ -383,6 +391,7 @@ class TrajectoryPredictor:
                 best_rear = self._rear(best_traj, st)
                 pass_rear = best_rear if pass_traj is best_traj else self._rear(pass_traj, st)
                 leaders[st.vehicle_id] = _Leader(best_rear, stop_slot, pass_rear)
+        t_loop = time.perf_counter()
         n_lam = n_deferred = 0
         if cfg.update_lambda:
             due = [
@@ -403,8 +412,10 @@ class TrajectoryPredictor:
                 mode = max(self.modes_for(st, intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
                 if self.lambdas.update(st.vehicle_id, now_s, self._candidate_fn(mode, now_s)) is not None:
                     n_lam += 1
+        t_lam = time.perf_counter()
         if self.uncertainty is not None:
             out = self.uncertainty.apply(out, by_id)
+        t_unc = time.perf_counter()
         ms = np.asarray(solve_times) * 1e3
         self.last_solve_ms = ms
         self.last_stats = PredictorStats(
@@ -417,6 +428,9 @@ class TrajectoryPredictor:
             solve_ms_median=float(np.median(ms)) if len(ms) else math.nan,
             solve_ms_max=float(np.max(ms)) if len(ms) else math.nan,
             cycle_ms=(time.perf_counter() - t_cycle) * 1e3,
+            loop_ms=(t_loop - t_cycle) * 1e3,
+            lambda_ms=(t_lam - t_loop) * 1e3,
+            uncertainty_ms=(t_unc - t_lam) * 1e3,
         )
         return out
 
