@@ -293,6 +293,37 @@ def bench_uncertainty(weights: TrajectoryWeights, n_vehicles: int, reps: int = 2
     }
 
 
+def _alternate_cycles(
+    preds: dict[str, Any], states: list[Any], cycles: int, before: Any = None
+) -> dict[str, list[float]]:
+    """Wall time of ``cycles`` 0.5 s cycles of each predictor (5 observations, then one predict
+    without intentions), after 2 warm-up cycles, taking turns cycle by cycle so machine load
+    hits all alike; ``before(name)`` runs before each turn."""
+    times: dict[str, list[float]] = {k: [] for k in preds}
+    t = states[0].stamp_s
+    for c in range(cycles + 2):
+        for name, pred in preds.items():
+            if before is not None:
+                before(name)
+            for j in range(5):
+                pred.observe([dataclasses.replace(s, stamp_s=t + 0.5 * c + 0.1 * j) for s in states])
+            now = t + 0.5 * c + 0.4
+            ss = [dataclasses.replace(s, stamp_s=now) for s in states]
+            t0 = time.perf_counter()
+            pred.predict(ss, {}, now)
+            if c >= 2:
+                times[name].append(time.perf_counter() - t0)
+            pred.expire(now)
+    return times
+
+
+def _bench_scene(weights: TrajectoryWeights, n_vehicles: int) -> tuple[list[Any], Any, PredictorConfig]:
+    """The states and map of ``bench_cycle``'s scene, and a predictor config without budgets."""
+    kept: list[Any] = []
+    bench_cycle(weights, n_vehicles, kept)
+    return kept[1], kept[0].map, PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0)
+
+
 def bench_pool(
     weights: TrajectoryWeights, n_vehicles: int, workers: int = 2, cycles: int = 10
 ) -> dict[str, Any]:
@@ -301,27 +332,11 @@ def bench_pool(
     cycles, the two measured alternately so machine load hits both alike."""
     from yieldpred_ros.core.trajectory.pool import PredictorPool
 
-    kept: list[Any] = []
-    bench_cycle(weights, n_vehicles, kept)
-    _, states, _ = kept
-    mp = kept[0].map
-    cfg = PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0)
-    single = TrajectoryPredictor(weights, mp, cfg)
+    states, mp, cfg = _bench_scene(weights, n_vehicles)
     pool = PredictorPool(weights, mp, cfg, workers=workers)
-    times: dict[str, list[float]] = {"single": [], "pool": []}
     try:
-        t = states[0].stamp_s
-        for c in range(cycles + 2):
-            for name, pred in (("single", single), ("pool", pool)):
-                for j in range(5):
-                    pred.observe([dataclasses.replace(s, stamp_s=t + 0.5 * c + 0.1 * j) for s in states])
-                now = t + 0.5 * c + 0.4
-                ss = [dataclasses.replace(s, stamp_s=now) for s in states]
-                t0 = time.perf_counter()
-                pred.predict(ss, {}, now)
-                if c >= 2:
-                    times[name].append(time.perf_counter() - t0)
-                pred.expire(now)
+        preds = {"single": TrajectoryPredictor(weights, mp, cfg), "pool": pool}
+        times = _alternate_cycles(preds, states, cycles)
     finally:
         pool.close()
     single_ms, pool_ms = (float(np.median(times[k])) * 1e3 for k in ("single", "pool"))
@@ -340,27 +355,14 @@ def bench_compiled(weights: TrajectoryWeights, n_vehicles: int, cycles: int = 10
     budgets, alternately cycle by cycle (the ratio is the median of the pairs')."""
     from yieldpred_ros.core.trajectory import condensed
 
-    kept: list[Any] = []
-    bench_cycle(weights, n_vehicles, kept)
-    _, states, _ = kept
-    mp = kept[0].map
-    cfg = PredictorConfig(cycle_budget_s=10.0, lambda_budget_s=10.0)
+    states, mp, cfg = _bench_scene(weights, n_vehicles)
     preds = {k: TrajectoryPredictor(weights, mp, cfg) for k in ("compiled", "python")}
-    times: dict[str, list[float]] = {k: [] for k in preds}
+
+    def switch(name: str) -> None:
+        condensed.COMPILED_GN[0] = name == "compiled"
+
     try:
-        t = states[0].stamp_s
-        for c in range(cycles + 2):
-            for name, pred in preds.items():
-                condensed.COMPILED_GN[0] = name == "compiled"
-                for j in range(5):
-                    pred.observe([dataclasses.replace(s, stamp_s=t + 0.5 * c + 0.1 * j) for s in states])
-                now = t + 0.5 * c + 0.4
-                ss = [dataclasses.replace(s, stamp_s=now) for s in states]
-                t0 = time.perf_counter()
-                pred.predict(ss, {}, now)
-                if c >= 2:
-                    times[name].append(time.perf_counter() - t0)
-                pred.expire(now)
+        times = _alternate_cycles(preds, states, cycles, switch)
     finally:
         condensed.COMPILED_GN[0] = True
     ms_c, ms_p = (float(np.median(times[k])) * 1e3 for k in ("compiled", "python"))
@@ -371,7 +373,6 @@ def bench_compiled(weights: TrajectoryWeights, n_vehicles: int, cycles: int = 10
         "python_loop_cycle_ms_median": ms_p,
         "speedup_median_of_pairs": float(np.median(ratios)),
     }
-
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

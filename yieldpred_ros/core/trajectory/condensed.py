@@ -919,11 +919,6 @@ def gauss_newton(
     warm start (it also restores feasibility and may raise the cost: backtracking it only
     crawled, 1/32 of the way per iteration, 20 iterations measured).
     """
-    compiled = COMPILED_GN[0] and qp.plugin == "daqp" and daqp_compiled_available()
-    if compiled and (nl is None or isinstance(nl, (LatResidual, LonResidual))):
-        return _gauss_newton_compiled(
-            qp, Q, q, lin, nl, A, lba, uba, lbx, ubx, z0, lam_x0, lam_a0, max_iter, tol
-        )
     z = np.clip(z0, lbx, ubx)
     lx, la = lam_x0, lam_a0
     if nl is None:
@@ -964,43 +959,3 @@ def gauss_newton(
     la = np.zeros(A.shape[0]) if la is None else la
     return GnResult(z, lx, la, False, "Maximum_Iterations_Exceeded", max_iter)
 
-
-_E1 = np.zeros(1)
-_E2 = np.zeros((1, 1))
-
-
-def _gauss_newton_compiled(
-    qp: DenseQp,
-    Q: FloatArray,
-    q: FloatArray,
-    lin: FloatArray,
-    nl: LatResidual | LonResidual | None,
-    A: FloatArray,
-    lba: FloatArray,
-    uba: FloatArray,
-    lbx: FloatArray,
-    ubx: FloatArray,
-    z0: FloatArray,
-    lam_x0: FloatArray | None,
-    lam_a0: FloatArray | None,
-    max_iter: int,
-    tol: float,
-) -> GnResult:
-    """``gauss_newton`` in one compiled call (``gauss_newton_k``): ~25 Python calls fewer per step."""
-    warm = lam_x0 is not None and lam_a0 is not None
-    lx0 = np.asarray(lam_x0, dtype=np.float64) if warm else np.zeros(z0.shape[0])
-    la0 = np.asarray(lam_a0, dtype=np.float64) if warm else np.zeros(A.shape[0])
-    kind, psi0, Ml, s5a = 0, 0.0, _E2, _E1
-    bx, Mx, bv, Mv, lead, s3, feat = _E1, _E2, _E1, _E2, _E1, 0.0, _E1
-    if isinstance(nl, LatResidual):
-        kind, psi0, Ml, s5a = 1, float(nl.psi0), nl.Ml, nl.s5a
-    elif isinstance(nl, LonResidual):
-        kind, bx, Mx, bv, Mv, lead, s3, feat = 2, nl.bx, nl.Mx, nl.bv, nl.Mv, nl.lead, float(nl.s3), nl.feat
-    z, lx, la, code, flag, it, n_qp, n_retry = gauss_newton_k(
-        kind, Q, q, lin, A, lba, uba, lbx, ubx, np.asarray(z0, dtype=np.float64), lx0, la0, warm,
-        int(max_iter), float(tol), psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, compiled_settings(),
-    )  # fmt: skip
-    qp.n_solved += n_qp
-    qp.n_retried_cold += n_retry
-    ok, status = gn_status(code, flag)
-    return GnResult(z, lx, la, ok, status, it)
