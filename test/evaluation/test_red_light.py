@@ -26,7 +26,7 @@ from yieldpred_ros.core.red_light import (
 )
 from yieldpred_ros.core.tracks import ApproachTrack
 from yieldpred_ros.core.types import ApproachState, Intention, PhaseState, PredictedTrajectory
-from yieldpred_ros.evaluation.red_light import metrics_at, score_units
+from yieldpred_ros.evaluation.red_light import Prepared, StageRow, fit_red_light, metrics_at, score_units
 
 YELLOW_S, RED_S = 10.0, 14.0  # yellow 10-14 s, red from 14 s, green from 40 s
 Y, R, G = PhaseState.PROTECTED_CLEARANCE, PhaseState.STOP_AND_REMAIN, PhaseState.PROTECTED_MOVEMENT_ALLOWED
@@ -127,6 +127,49 @@ def test_stopping_term_rises_with_required_deceleration_and_with_not_braking() -
     assert p_no_stop(not_braking, fitted) > p_no_stop(braking, fitted)
     # a vehicle that reaches the bar before red at its speed does not have to stop
     assert p_no_stop(state(12.0, 10.0, 15.0), params) == 0.0
+
+
+def test_stopping_term_steps_where_the_naive_rule_says_runner() -> None:
+    # the fitted form: no linear term, a step at the rule's test (4.5 m/s^2 comfortable)
+    params = RedLightParams(
+        brake_intercept=-5.0, brake_required_coef=0.0, brake_rule_coef=7.0, naive_comfort_decel_mps2=4.5
+    )
+    below, above = state(13.0, 26.0, 15.0), state(13.0, 24.0, 15.0)  # needs 4.33 / 4.69 m/s^2
+    assert not naive_rule(below, params) and naive_rule(above, params)
+    assert p_no_stop(below, params) < 0.01
+    assert p_no_stop(above, params) > 0.5
+    assert p_no_stop(above, params) == pytest.approx(1.0 / (1.0 + math.exp(-2.0)))
+
+
+def test_fitting_puts_the_step_on_the_rule_test_not_on_a_slope() -> None:
+    # runners need 4.8-7.3 m/s^2 and keep going; stoppers need 2-4.3 m/s^2, plus a few that brake
+    # hard from 4.7-6 m/s^2: the event share is a step at the fitted comfortable deceleration
+    encs, rows, unit = [], [], []
+    cases = [(d, True) for d in np.linspace(15.5, 23.5, 16).tolist()]
+    cases += [(d, False) for d in np.linspace(27.0, 55.0, 40).tolist()] + [(d, False) for d in (19.0, 24.0)]
+    for vid, (d, runs) in enumerate(cases, start=1):
+        encs.append(RedLightEncounter(vid, 1, 1, 1, 11, 13.0, 15.0, Y, d, RED_S, 15.0 if runs else math.nan,
+                                      15.0, runs))  # fmt: skip
+        rows.append(StageRow(state(13.0, d, 15.0, vid=vid), 0.0, math.nan, math.nan))
+        unit.append(vid - 1)
+    params = fit_red_light([Prepared(encs, rows, unit, 1.0, 1.0, 1)], min_lead_s=1.0)
+    assert params.info["stopping_logistic"] == "fitted"
+    assert params.brake_required_coef == 0.0 and params.brake_rule_coef > 1.0
+    assert 4.25 <= params.naive_comfort_decel_mps2 <= 4.75
+    assert p_no_stop(state(13.0, 20.0, 15.0), params) > 0.5 > p_no_stop(state(13.0, 35.0, 15.0), params)
+
+
+def test_a_version_1_file_loads_without_the_rule_term_and_keeps_its_behaviour(tmp_path: Path) -> None:
+    doc = RedLightParams(brake_intercept=-6.0, brake_required_coef=1.5, brake_accel_coef=0.7).to_dict()
+    doc["version"] = 1
+    del doc["params"]["brake_rule_coef"]
+    (tmp_path / "v1.json").write_text(json.dumps(doc))
+    old = RedLightParams.load(tmp_path / "v1.json")
+    assert old.brake_rule_coef == 0.0 and old.brake_required_coef == 1.5
+    doc["params"]["brake_rule_coef"] = 1.0  # a version-1 file with the new key is not version 1
+    (tmp_path / "v1x.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelFileError, match="exactly the keys"):
+        RedLightParams.load(tmp_path / "v1x.json")
 
 
 def _pass_path(st: ApproachState, speed: float, p: float) -> PredictedTrajectory:

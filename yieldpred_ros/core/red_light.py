@@ -15,12 +15,17 @@ For every vehicle upstream of the bar whose signal group shows yellow or red (``
   ``sd = sd0 + sd1 * (t_pass - now)``.
 * ``P(cannot or does not stop)`` (for a vehicle that, at its current speed, would reach the bar
   after red onset; 0 otherwise): physics, as the STOP trajectory is capped at the bar by
-  construction and cannot say it: a logistic in the deceleration needed to stop before the bar,
-  ``v^2 / (2 d)``, and the vehicle's current acceleration (a driver needing 5 m/s^2 who is
-  not braking yet will not stop), fitted on the training bag's rows of vehicles that have to stop
-  (yellow and red, moving, upstream,
-  within reach). Without events to fit on it falls back to a documented prior (50 % at
-  ``PRIOR_BRAKE_MPS2``).
+  construction and cannot say it: a logistic in the reachability test of the naive rule below
+  (cannot stop at the fitted comfortable deceleration and cannot reach the bar before red; 0/1),
+  the deceleration needed to stop before the bar, ``v^2 / (2 d)``, and the vehicle's current
+  acceleration (a driver needing 5 m/s^2 who is not braking yet will not stop), fitted on the
+  training bag's rows of vehicles that have to stop (yellow and red, moving, upstream, within
+  reach). The event share of those rows is a step, not a slope, in the required deceleration
+  (on the simulator ~2 % below 4.5 m/s^2, 67-90 % above), which a term linear in it cannot
+  follow; the rule's test carries the step. ``train`` fits the test and the acceleration and
+  leaves the linear term at 0 (on the development run, seed 4, it cost 7 points of recall);
+  files of version 1 have no rule term and keep their fitted linear one. Without events to fit
+  on it falls back to a documented prior (50 % at ``PRIOR_BRAKE_MPS2``).
 
 Predicted crossing: the PASS trajectory's when that term dominates, else constant speed.
 The parameters, and the two rules ``evaluate`` holds the model against (fitted on the same
@@ -36,12 +41,15 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.intention.naive import max_travel_distance
 from yieldpred_ros.core.types import ApproachState, Intention, PredictedTrajectory
 
 RED_LIGHT_FORMAT = "yieldpred-red-light"
-RED_LIGHT_VERSION = 1
+RED_LIGHT_VERSION = 2
+"""Version 2 adds ``brake_rule_coef``; version-1 files load with it at 0 (their behaviour)."""
 RED_LIGHT_FILE = "red_light.json"
 DEFAULT_WARNING_THRESHOLD = 0.5
 """Default probability at which a warning is published (node parameter) and scored."""
@@ -68,6 +76,8 @@ class RedLightParams:
     """Logistic coefficient per m/s^2 of required deceleration v^2/(2d)."""
     brake_accel_coef: float = 0.0
     """Logistic coefficient per m/s^2 of current acceleration."""
+    brake_rule_coef: float = 0.0
+    """Logistic coefficient of the naive rule's test (1 if it says "runner", else 0)."""
     reach_m: float = 120.0
     """Vehicles farther than this from the bar are not assessed (they can always stop)."""
     min_speed_mps: float = 1.0
@@ -95,12 +105,15 @@ class RedLightParams:
         """Parse a document written by ``to_dict``; any problem is one ModelFileError sentence."""
         if not isinstance(doc, dict) or doc.get("format") != RED_LIGHT_FORMAT:
             raise ModelFileError(f"{where}: not a yieldpred red-light file (no format {RED_LIGHT_FORMAT!r})")
-        if doc.get("version") != RED_LIGHT_VERSION:
+        version = doc.get("version")
+        if isinstance(version, bool) or version not in (1, RED_LIGHT_VERSION):
             raise ModelFileError(
-                f"{where}: red-light version {doc.get('version')!r}, expected {RED_LIGHT_VERSION}"
+                f"{where}: red-light version {version!r}, expected 1 or {RED_LIGHT_VERSION}"
             )
         body = doc.get("params")
         names = [f.name for f in fields(RedLightParams) if f.name != "info"]
+        if version == 1:
+            names.remove("brake_rule_coef")
         if not isinstance(body, dict) or set(body) != set(names):
             raise ModelFileError(f"{where}: 'params' must hold exactly the keys {names}")
         for k, v in body.items():
@@ -214,10 +227,12 @@ def must_stop(st: ApproachState) -> bool:
     return st.stamp_s + st.distance_to_stop_bar_m / max(st.speed_mps, 0.1) > red_onset_of(st)
 
 
-def stop_features(st: ApproachState) -> list[float]:
-    """(required deceleration v^2/(2d), current acceleration) of the stopping logistic."""
+def stop_features(st: ApproachState, params: RedLightParams) -> list[float]:
+    """(required deceleration v^2/(2d), current acceleration, the naive rule's test as 0/1 at
+    ``params``' constants) of the stopping logistic."""
     a = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
-    return [required_deceleration(st.distance_to_stop_bar_m, st.speed_mps), a]
+    rule = 1.0 if naive_rule(st, params) else 0.0
+    return [required_deceleration(st.distance_to_stop_bar_m, st.speed_mps), a, rule]
 
 
 def p_no_stop(st: ApproachState, params: RedLightParams) -> float:
@@ -225,8 +240,13 @@ def p_no_stop(st: ApproachState, params: RedLightParams) -> float:
     reaches the bar before red at its current speed (it does not have to stop)."""
     if not must_stop(st):
         return 0.0
-    req, a = stop_features(st)
-    return _sigmoid(params.brake_intercept + params.brake_required_coef * req + params.brake_accel_coef * a)
+    req, a, rule = stop_features(st, params)
+    return _sigmoid(
+        params.brake_intercept
+        + params.brake_required_coef * req
+        + params.brake_accel_coef * a
+        + params.brake_rule_coef * rule
+    )
 
 
 def p_late(crossing_s: float, now_s: float, red_onset_s: float, params: RedLightParams) -> float:
@@ -289,8 +309,6 @@ def naive_rule(st: ApproachState, params: RedLightParams) -> bool:
         return False
     remaining = max(red_onset_of(st) - st.stamp_s, 0.0)
     limit = st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.65
-    import numpy as np
-
     reach = float(
         max_travel_distance(
             np.array([v]), np.array([remaining]), np.array([1.1 * limit]), params.naive_a_max_mps2

@@ -457,34 +457,9 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
         a_mat = np.column_stack([np.ones_like(h_arr), h_arr])
         coef, *_ = np.linalg.lstsq(a_mat, dev, rcond=None)
         sd0, sd1 = max(float(coef[0]), 0.1), max(float(coef[1]), 0.0)
-    # stopping logistic on the rows that must stop to avoid entering on red
-    x, y = [], []
-    for p in preps:
-        for r, u in zip(p.rows, p.unit, strict=True):
-            if u is not None and must_stop(r.state):
-                x.append(stop_features(r.state))
-                y.append(int(p.encounters[u].event))
-    info["n_must_stop_rows"] = len(y)
-    info["n_must_stop_rows_event"] = int(sum(y))
-    b0, b1, b2 = base.brake_intercept, base.brake_required_coef, base.brake_accel_coef
-    if sum(y) >= 5 and len(y) - sum(y) >= 5:
-        from sklearn.linear_model import LogisticRegression
-
-        clf = LogisticRegression(C=1.0, max_iter=2000).fit(np.asarray(x), np.asarray(y, dtype=np.int64))
-        b0, b1, b2 = float(clf.intercept_[0]), float(clf.coef_[0][0]), float(clf.coef_[0][1])
-        info["stopping_logistic"] = "fitted"
-    else:
-        info["stopping_logistic"] = f"prior (50 % at {PRIOR_BRAKE_MPS2} m/s^2): fewer than 5 rows of runners"
-    fitted = replace(
-        base,
-        timing_bias_s=bias,
-        timing_sd0_s=sd0,
-        timing_sd1=sd1,
-        brake_intercept=b0,
-        brake_required_coef=b1,
-        brake_accel_coef=b2,
-    )
-    # the rules' constants: the best F1 at the lead time, on the training encounters
+    fitted = replace(base, timing_bias_s=bias, timing_sd0_s=sd0, timing_sd1=sd1)
+    # the rules' constants first (the stopping logistic uses the naive rule's test): the best
+    # F1 at the lead time, on the training encounters
     all_encs = [e for es in encs for e in es]
     shift, gunits = 0, []
     for p in preps:
@@ -505,10 +480,40 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
         np.arange(0.25, 4.01, 0.25),
         key=lambda c: f1_of(time_to_bar_rule, replace(fitted, ttb_margin_s=float(c))),
     )
+    fitted = replace(fitted, naive_comfort_decel_mps2=float(best_b), ttb_margin_s=float(best_c))
+    # stopping logistic on the rows that must stop to avoid entering on red: in the naive
+    # rule's test and the current acceleration; the required deceleration enters through the
+    # test only (see core.red_light: its event share is a step the linear term cannot follow)
+    x, y = [], []
+    for p in preps:
+        for r, u in zip(p.rows, p.unit, strict=True):
+            if u is not None and must_stop(r.state):
+                _, a, rule = stop_features(r.state, fitted)
+                x.append([a, rule])
+                y.append(int(p.encounters[u].event))
+    info["n_must_stop_rows"] = len(y)
+    info["n_must_stop_rows_event"] = int(sum(y))
+    b0, b_req, b_a, b_rule = base.brake_intercept, base.brake_required_coef, base.brake_accel_coef, 0.0
+    if sum(y) >= 5 and len(y) - sum(y) >= 5:
+        from sklearn.linear_model import LogisticRegression
+
+        clf = LogisticRegression(C=1.0, max_iter=2000).fit(np.asarray(x), np.asarray(y, dtype=np.int64))
+        b0, b_req = float(clf.intercept_[0]), 0.0
+        b_a, b_rule = float(clf.coef_[0][0]), float(clf.coef_[0][1])
+        info["stopping_logistic"] = "fitted"
+    else:
+        info["stopping_logistic"] = f"prior (50 % at {PRIOR_BRAKE_MPS2} m/s^2): fewer than 5 rows of runners"
+    fitted = replace(
+        fitted,
+        brake_intercept=b0,
+        brake_required_coef=b_req,
+        brake_accel_coef=b_a,
+        brake_rule_coef=b_rule,
+    )
     info["n_encounters"] = len(all_encs)
     info["n_events"] = int(sum(e.event for e in all_encs))
     info["n_predictions"] = len(rows)
-    return replace(fitted, naive_comfort_decel_mps2=float(best_b), ttb_margin_s=float(best_c), info=info)
+    return replace(fitted, info=info)
 
 
 def check_threshold(value: float) -> float:
