@@ -43,15 +43,20 @@ def _same(a, b) -> None:  # type: ignore[no-untyped-def]
             np.testing.assert_allclose(getattr(p, f), getattr(q, f), rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("workers", [2, 3])
-def test_pool_predicts_as_one_predictor(workers: int) -> None:
+@pytest.mark.parametrize(("workers", "deferred"), [(2, False), (3, False), (2, True)])
+def test_pool_predicts_as_one_predictor(workers: int, deferred: bool) -> None:
+    """Also with the lambda updates after publishing (the live node's way): the pool's workers
+    run theirs after replying, this process's in finish_cycle; the predictions stay those of
+    one predictor that updates inside predict, and the counts arrive one cycle later."""
     weights = TrajectoryWeights.load(MODELS / "trajectory.json")
     sc, frames = _frames(swap_at_s=20.0)
     cfg = PredictorConfig(cycle_budget_s=1e3, lambda_budget_s=1e3)  # no wall-time budget: both do every solve
     one = TrajectoryPredictor(weights, sc.map, cfg)
-    pool = PredictorPool(weights, sc.map, cfg, workers=workers)
+    live = dataclasses.replace(cfg, lambda_after_publish=deferred)
+    pool = PredictorPool(weights, sc.map, live, workers=workers)
     try:
         n_cycles = n_traj = 0
+        prev_updates = 0
         for k, states in enumerate(frames):
             one.observe(states)
             pool.observe(states)
@@ -62,9 +67,12 @@ def test_pool_predicts_as_one_predictor(workers: int) -> None:
             b = pool.predict(states, {}, now)
             one.expire(now)
             pool.expire(now)
+            pool.finish_cycle()
             _same(a, b)
             assert pool.last_stats.n_solves == one.last_stats.n_solves
-            assert pool.last_stats.n_lambda_updates == one.last_stats.n_lambda_updates
+            want = prev_updates if deferred else one.last_stats.n_lambda_updates
+            assert pool.last_stats.n_lambda_updates == want
+            prev_updates = one.last_stats.n_lambda_updates
             n_cycles += 1
             n_traj += len(a)
         assert n_cycles > 50 and n_traj > 500

@@ -80,8 +80,14 @@ def key_of(vehicle_id: int, stamp_s: float) -> Key:
 
 def offline_predictor_config(base: PredictorConfig | None = None) -> PredictorConfig:
     """The live predictor's settings without its wall-clock cycle budget: offline, every
-    vehicle is solved and every due lambda updated, whatever the machine's load."""
-    return replace(base or PredictorConfig(), cycle_budget_s=math.inf, lambda_budget_s=math.inf)
+    vehicle is solved and every due lambda updated, whatever the machine's load (inside
+    ``predict``: nobody calls ``finish_cycle`` here)."""
+    return replace(
+        base or PredictorConfig(),
+        cycle_budget_s=math.inf,
+        lambda_budget_s=math.inf,
+        lambda_after_publish=False,
+    )
 
 
 # --------------------------------------------------------------------------------------------

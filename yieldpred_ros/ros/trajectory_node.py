@@ -128,6 +128,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         optimizer=dataclasses.replace(base.optimizer, horizon_steps=steps),
         cycle_budget_s=budget,
         lambda_budget_s=float(values["lambda_budget_s"]),
+        lambda_after_publish=True,  # the node calls finish_cycle once the cycle is published
     )
 
 
@@ -386,6 +387,10 @@ class TrajectoryNode(YieldpredNode):
         self._diag.cycle("trajectory", elapsed)
         self._diag.gauge("publishing last cycle [ms]", round((time.perf_counter() - t_pub) * 1e3, 1))
         self._report(predictions)
+        try:  # the lambda updates: they only change the next cycle, so they come after publishing
+            self._predictor.finish_cycle()
+        except Exception as exc:
+            self._diag.issue("lambda update failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
 
     def _publish_warnings(
         self, now_s: float, states: Sequence[Any], predictions: Sequence[Any], frame_id: str

@@ -16,7 +16,9 @@ What keeps the pool's predictions equal to one predictor's (``test_pool``):
 * what ``predict`` keeps per vehicle (lambda, warm starts: ``VehicleMemory``) moves with the
   vehicle when its lane goes to another worker (a lane change, or a lane moved to balance load);
 * observations, expiries and resets reach a worker in the order they were made (queued and sent
-  with its next request).
+  with its next request);
+* deferred lambda updates (``PredictorConfig.lambda_after_publish``) run in each worker after
+  its reply, before it reads the next request, as one predictor runs them before its next cycle.
 
 Differences that remain: the cycle budget (wall time) is per worker, and a worker that dies or
 does not answer within ``reply_timeout_s`` is restarted; its vehicles get flagged
@@ -126,6 +128,9 @@ def worker_main(fd: int) -> None:
                 reply = ("error", f"{type(exc).__name__}: {exc}")
             if want_reply:
                 conn.send(reply)
+            # lambda updates deferred past the reply (PredictorConfig.lambda_after_publish) run
+            # while the caller merges and publishes; the next request waits in the socket
+            pred.finish_cycle()
     except (EOFError, OSError, KeyboardInterrupt):
         return
 
@@ -253,6 +258,11 @@ class PredictorPool:
             r.pending = [("reset",)]
         self._owner.clear()
         self._seen.clear()
+
+    def finish_cycle(self) -> None:
+        """The calling process's deferred lambda updates (``PredictorConfig.lambda_after_publish``);
+        each worker process runs its own right after replying."""
+        self.local.finish_cycle()
 
     def close(self) -> None:
         """Stop the worker processes (the pool is unusable afterwards)."""

@@ -96,6 +96,23 @@ class PredictorConfig:
     """Wall-time budget of one predict call [s]: vehicles left over get flagged CV, and lambda
     updates (done after every vehicle is predicted, nearest to the bar first) stop there. Below
     the node's 0.5 s period by the ~20-50 ms that merging and publishing take."""
+    lambda_after_publish: bool = False
+    """False: ``predict`` ends with the lambda updates (offline evaluation). True (the live
+    node): ``predict`` returns once every vehicle is predicted and the caller runs the updates
+    with ``finish_cycle`` after publishing; they only change the next cycle's predictions, so
+    the published ones are the same and reach subscribers the updates' time (up to ~0.13 s at
+    200 vehicles) sooner. Budgets still count from the cycle's start."""
+
+
+@dataclass(frozen=True)
+class _LambdaJob:
+    """What the lambda updates after a ``predict`` need (run by ``finish_cycle``)."""
+
+    order: list[tuple[Approach | None, ApproachState]]
+    intentions: Mapping[int, IntentionEstimate]
+    now_s: float
+    t_cycle: float
+    """perf_counter at the cycle's start: the budgets count from there."""
 
 
 @dataclass(frozen=True)
@@ -116,7 +133,9 @@ class PredictorStats:
     loop_ms: float = math.nan
     """Wall time of the vehicle loop (every mode's solve or fallback)."""
     lambda_ms: float = math.nan
-    """Wall time of the lambda updates after it (``lambda_budget_s``, ``min_lambda_updates``)."""
+    """Wall time of the lambda updates after it (``lambda_budget_s``, ``min_lambda_updates``);
+    with ``lambda_after_publish`` those of the previous cycle, run after it was published (so
+    are ``n_lambda_updates`` and ``n_lambda_deferred``)."""
     uncertainty_ms: float = math.nan
     """Wall time of the position covariances."""
     pool_wait_ms: float = math.nan
@@ -181,6 +200,8 @@ class TrajectoryPredictor:
         self.last_stats = PredictorStats()
         self.last_solve_ms: FloatArray = np.zeros(0)
         """Every solve time of the last ``predict`` [ms] (``last_stats`` has their median)."""
+        self._lambda_job: _LambdaJob | None = None
+        self._lambda_done = (0, 0, math.nan)  # updates, deferred, ms of the last finished job
 
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -191,6 +212,8 @@ class TrajectoryPredictor:
         self._warm_hist.clear()
         self._last_states.clear()
         self.last_stats = PredictorStats()
+        self._lambda_job = None
+        self._lambda_done = (0, 0, math.nan)
 
     def observe(self, states: Sequence[ApproachState]) -> None:
         """Every input cycle (10 Hz): history for the lambda update."""
@@ -392,30 +415,13 @@ class TrajectoryPredictor:
                 pass_rear = best_rear if pass_traj is best_traj else self._rear(pass_traj, st)
                 leaders[st.vehicle_id] = _Leader(best_rear, stop_slot, pass_rear)
         t_loop = time.perf_counter()
-        n_lam = n_deferred = 0
-        if cfg.update_lambda:
-            due = [
-                (ap, st)
-                for ap, st in order
-                if ap is not None
-                and 0.0 < st.distance_to_stop_bar_m < cfg.lambda_max_distance_m
-                and self.lambdas.due(st.vehicle_id, now_s)
-            ]
-            # longest waiting first, then nearest the bar: under load every vehicle gets its turn
-            due.sort(key=lambda o: (self.lambdas.last_update(o[1].vehicle_id), o[1].distance_to_stop_bar_m))
-            for k, (_ap, st) in enumerate(due):
-                spent = time.perf_counter() - t_cycle
-                past_lambda_budget = spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
-                if spent > cfg.cycle_budget_s or past_lambda_budget:
-                    n_deferred = len(due) - k
-                    break
-                mode = max(self.modes_for(st, intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
-                if self.lambdas.update(st.vehicle_id, now_s, self._candidate_fn(mode, now_s)) is not None:
-                    n_lam += 1
-        t_lam = time.perf_counter()
         if self.uncertainty is not None:
             out = self.uncertainty.apply(out, by_id)
         t_unc = time.perf_counter()
+        self._lambda_job = _LambdaJob(order, intentions, now_s, t_cycle) if cfg.update_lambda else None
+        if not cfg.lambda_after_publish:
+            self.finish_cycle()
+        n_lam, n_deferred, lam_ms = self._lambda_done
         ms = np.asarray(solve_times) * 1e3
         self.last_solve_ms = ms
         self.last_stats = PredictorStats(
@@ -429,10 +435,43 @@ class TrajectoryPredictor:
             solve_ms_max=float(np.max(ms)) if len(ms) else math.nan,
             cycle_ms=(time.perf_counter() - t_cycle) * 1e3,
             loop_ms=(t_loop - t_cycle) * 1e3,
-            lambda_ms=(t_lam - t_loop) * 1e3,
-            uncertainty_ms=(t_unc - t_lam) * 1e3,
+            lambda_ms=lam_ms,
+            uncertainty_ms=(t_unc - t_loop) * 1e3,
         )
         return out
+
+    def finish_cycle(self) -> None:
+        """The lambda updates of the last ``predict`` (``PredictorConfig.lambda_after_publish``;
+        without it ``predict`` calls this itself). Their counts and time are in the next
+        ``last_stats`` when deferred. Nothing to do: returns at once."""
+        job, self._lambda_job = self._lambda_job, None
+        if job is None:
+            return
+        with single_threaded_blas():
+            self._lambda_done = self._update_lambdas(job)
+
+    def _update_lambdas(self, job: _LambdaJob) -> tuple[int, int, float]:
+        cfg, t0 = self.config, time.perf_counter()
+        n_lam = n_deferred = 0
+        due = [
+            (ap, st)
+            for ap, st in job.order
+            if ap is not None
+            and 0.0 < st.distance_to_stop_bar_m < cfg.lambda_max_distance_m
+            and self.lambdas.due(st.vehicle_id, job.now_s)
+        ]
+        # longest waiting first, then nearest the bar: under load every vehicle gets its turn
+        due.sort(key=lambda o: (self.lambdas.last_update(o[1].vehicle_id), o[1].distance_to_stop_bar_m))
+        for k, (_ap, st) in enumerate(due):
+            spent = time.perf_counter() - job.t_cycle
+            past_lambda_budget = spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
+            if spent > cfg.cycle_budget_s or past_lambda_budget:
+                n_deferred = len(due) - k
+                break
+            mode = max(self.modes_for(st, job.intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
+            if self.lambdas.update(st.vehicle_id, job.now_s, self._candidate_fn(mode, job.now_s)) is not None:
+                n_lam += 1
+        return n_lam, n_deferred, (time.perf_counter() - t0) * 1e3
 
     # -- helpers ---------------------------------------------------------------------------------
     @staticmethod
