@@ -64,6 +64,12 @@ def test_stale_slots_are_skipped_and_fresh_ones_predicted(spawn) -> None:
         p.spin_for(1.5)
         vals = lib.diagnostic_values(diag_box, f"{ns}/trajectory")
         assert any(v.get("predictor processes") == str(worker_count(0)) for v in vals), vals[-1:]
+        # the latched map published again, unchanged: the predictor (its pool, every lambda) stays
+        map_pub.publish(conversions.map_to_msg(lib.MAP, t))
+        for _ in range(40):  # 4 s: a rebuild (pool restart ~1 s) would show by then
+            send(0.0)
+        vals = lib.diagnostic_values(diag_box, f"{ns}/trajectory")
+        assert vals and vals[-1].get("predictor builds") == "1", vals[-1:]
 
     run.popen.send_signal(signal.SIGTERM)
     code = run.wait(timeout=20)

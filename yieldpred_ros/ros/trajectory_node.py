@@ -185,6 +185,8 @@ class TrajectoryNode(YieldpredNode):
         if self._uncertainty is None:
             self.get_logger().warning(f"position uncertainty {why}")  # type: ignore[no-untyped-call]
         self._predictor: Any = None
+        self._built: tuple[Any, ...] | None = None  # (map, predictor config, workers) it was built for
+        self._builds = 0
         self._states: OrderedDict[int, list[Any]] = OrderedDict()
         self._intentions: OrderedDict[int, list[Any]] = OrderedDict()
         self._last_prediction_key: int | None = None
@@ -236,10 +238,20 @@ class TrajectoryNode(YieldpredNode):
             self._set_map(self._predictor_map, values)
 
     def _set_map(self, imap: IntersectionMap, values: Mapping[str, Value] | None = None) -> None:
+        """(Re)build the predictor for this map and these parameters; the same map again (a
+        latched map re-published, a new subscriber's late join) or a change of a parameter the
+        predictor does not use (the red-light threshold, marker width) keeps the running one,
+        its pool processes and every driver's lambda."""
         api = _trajectory_api()
-        self._predictor_map = imap
         config = predictor_config(values or self._params.values)
         workers = worker_count(int(self._params.values["workers"]))
+        build = (imap, config, workers)
+        if self._predictor is not None and build == self._built:
+            return
+        self._predictor_map = imap
+        self._built = build
+        self._builds += 1
+        self._diag.gauge("predictor builds", self._builds)
         self.close()
         if workers > 1:
             from yieldpred_ros.core.trajectory.pool import PredictorPool
