@@ -49,6 +49,7 @@
     workers: 0                # processes sharing the solves, by lane (0: one per core, at most 8; 1: none)
     lambda_budget_s: 0.25     # lambda updates start only this far into a cycle; the rest wait [s]
     cycle_budget_s: 0.45      # wall time a cycle may take per worker; vehicles not reached get flagged CV [s]
+    lambda_after_publish: true  # lambda updates after the cycle is published (they change only the next one)
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
     marker_line_width_m: 0.4

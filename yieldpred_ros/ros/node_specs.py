@@ -171,6 +171,12 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         10.0,
     ),
     ParamSpec(
+        "lambda_after_publish",
+        True,
+        "run the per-driver lambda updates after the cycle is published (they only change the next "
+        "cycle's predictions); false = before publishing, as offline evaluation does",
+    ),
+    ParamSpec(
         "horizon_s",
         3.0,
         "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "

@@ -128,7 +128,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         optimizer=dataclasses.replace(base.optimizer, horizon_steps=steps),
         cycle_budget_s=budget,
         lambda_budget_s=float(values["lambda_budget_s"]),
-        lambda_after_publish=True,  # the node calls finish_cycle once the cycle is published
+        lambda_after_publish=bool(values["lambda_after_publish"]),  # finish_cycle after publishing
     )
 
 
