@@ -169,7 +169,7 @@ def soak(
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
     ctx = Context()
-    rclpy.init(context=ctx)
+    rclpy.init(args=[], context=ctx)  # not sys.argv: --param NAME:=VALUE is not a ROS remap
     node = rclpy.create_node("soak", namespace=ns, context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
