@@ -8,9 +8,13 @@ case) at 10 Hz over Fast DDS for `--minutes`, and reports per minute and overall
 objects -> intentions latency (p50/p99), tracked objects -> trajectories latency (p99),
 intention frames lost, the share of fallback trajectories, and the resident memory of the
 `yieldpred run` process and its children (growth from the end of the first minute to the end).
-The targets of issue 13 are printed beside each figure.
+The targets of issue 13 are printed beside each figure. ``--approaches 4`` spreads the vehicles
+over an intersection's four approaches (12 lanes instead of 3), ``--flow`` makes them move at their
+reported speed, and ``--bag BAG`` replays a replay bag's traffic and signals instead (e.g. a
+`simulate --demand-vph 2500` corridor: real signal cycles, drivers that stop or go).
 
     .venv/bin/python tools/soak.py --minutes 30 --vehicles 200 [--one-process] [--workers N] [--out soak.json]
+    .venv/bin/python tools/soak.py --minutes 30 --bag BAG [--out soak.json]
 """
 
 from __future__ import annotations
@@ -68,35 +72,131 @@ SPACING_M = 1000.0
 """Distance between the intersections of a multi-intersection soak (each bench_nodes' one)."""
 
 
-def _scene(k: int):  # type: ignore[no-untyped-def]
+FLOW_SPEED_MPS = 12.0
+"""Speed of the ``flow`` traffic [m/s]."""
+FLOW_SPAN_M = (-150.0, 20.0)
+"""Where the ``flow`` traffic runs along its approach: 150 m upstream to 20 m past the bar [m]."""
+
+
+def _flow(stamp: float, n: int):  # type: ignore[no-untyped-def]
+    """n cars on bench_nodes' eastbound approach, three lanes, evenly spaced per lane, moving at
+    ``FLOW_SPEED_MPS`` (positions advance at the reported speed); a car 20 m past the bar
+    starts again 150 m upstream as a new object (a new id), so the count stays n."""
+    from yieldpred_ros.core.types import TrackedObject, TrackedObjectFrame
+
+    lo, hi = FLOW_SPAN_M
+    span = hi - lo
+    objs = []
+    per_lane = [(n + 2 - lane) // 3 for lane in range(3)]
+    for lane in range(3):
+        gap = span / max(per_lane[lane], 1)
+        for j in range(per_lane[lane]):
+            run = lane * gap / 3.0 + j * gap + FLOW_SPEED_MPS * stamp  # distance travelled
+            lap, pos = divmod(run, span)
+            oid = 1 + lane + 3 * j + 3 * 10_000 * (int(lap) % 1000)
+            x = lo + pos - 2.25  # centre of a 4.5 m car
+            objs.append(TrackedObject(oid, x, 3.6 - 3.6 * lane, 0.0, FLOW_SPEED_MPS, 0.0, 4.5, 1.8))
+    return TrackedObjectFrame(stamp, tuple(objs))
+
+
+def _scene(k: int, approaches: int = 1, flow: bool = False):  # type: ignore[no-untyped-def]
     """(map, spat(stamp) -> snapshots, traffic(stamp, n) -> frame) for ``k`` copies of
-    bench_nodes' intersection ``SPACING_M`` apart, the vehicles split evenly between them."""
+    bench_nodes' intersection ``SPACING_M`` apart, the vehicles split evenly between them.
+
+    ``approaches`` 1: bench_nodes' scene, every vehicle on the eastbound approach's three lanes
+    (200 vehicles are 67 a lane on 150 m: ~2.2 m apart, overlapping; the worst case for the
+    pool, which gives each lane to one worker). 4: the same approach turned by 90, 180 and 270
+    degrees about a centre 10 m past its bar (EB, NB, WB, SB through), the vehicles split
+    evenly (50 each at 200: ~8.5 m apart, 12 lanes). Every signal group shows yellow either way
+    (both modes for every vehicle: not a real signal plan, the worst case for the solver).
+
+    ``flow`` True: the cars move at their reported 12 m/s (``_flow``). False (the default, as in
+    every soak row so far): bench_nodes' traffic, which reports 12 m/s but advances 1 m/s and
+    jumps back 2 m every 2 s. One predictor's 200-vehicle cycle costs about the same on both
+    (the mode solves need 7-10 Gauss-Newton iterations either way: under a yellow that never
+    ends, the vehicles follow neither hypothesis, so no warm start fits)."""
     import dataclasses
+    import math
 
     from bench_nodes import _map, _spat, _traffic
 
     from yieldpred_ros.core.geometry import IntersectionMap
-    from yieldpred_ros.core.types import TrackedObjectFrame
+    from yieldpred_ros.core.types import TrackedObjectFrame, signal_group_for
 
+    if approaches not in (1, 4):
+        raise SystemExit("soak: --approaches must be 1 or 4")
     base = _map().approaches[0]
+    cx = 10.0  # the turns' centre: (cx, 0), 10 m past the eastbound bar
+
+    def turn(x: float, y: float, q: int) -> tuple[float, float]:
+        c, s_ = round(math.cos(q * math.pi / 2)), round(math.sin(q * math.pi / 2))
+        return cx + c * (x - cx) - s_ * y, c * y + s_ * (x - cx)
+
     aps = []
     for i in range(k):
-        bar = tuple((x + SPACING_M * i, y) for x, y in base.stop_bar)
-        aps.append(dataclasses.replace(base, intersection_id=i + 1, stop_bar=bar))
+        for q in range(approaches):
+            bar = tuple(turn(x, y, q) for x, y in base.stop_bar)
+            bar = tuple((x + SPACING_M * i, y) for x, y in bar)
+            aps.append(dataclasses.replace(base, intersection_id=i + 1, direction=1 + q, stop_bar=bar,
+                                           signal_group=signal_group_for(1 + q, 1)))  # fmt: skip
 
     def spat(stamp: float) -> list[object]:
-        return [dataclasses.replace(_spat(stamp), intersection_id=i + 1) for i in range(k)]
+        one = _spat(stamp)
+        moves = tuple(
+            dataclasses.replace(one.movements[0], signal_group=signal_group_for(1 + q, 1))
+            for q in range(approaches)
+        )
+        return [dataclasses.replace(one, intersection_id=i + 1, movements=moves) for i in range(k)]
 
     def traffic(stamp: float, n: int) -> TrackedObjectFrame:
         objs = []
-        for i in range(k):
-            for o in _traffic(stamp, n // k + (1 if i < n % k else 0)).objects:
+        groups = k * approaches
+        for g in range(groups):
+            i, q = divmod(g, approaches)
+            cars = (_flow if flow else _traffic)(stamp, n // groups + (1 if g < n % groups else 0))
+            for o in cars.objects:
+                x, y = turn(o.x_m, o.y_m, q)
                 objs.append(
-                    dataclasses.replace(o, object_id=o.object_id + 10000 * i, x_m=o.x_m + SPACING_M * i)
-                )
+                    dataclasses.replace(
+                        o, object_id=o.object_id + 100_000_000 * g, x_m=x + SPACING_M * i, y_m=y,
+                        heading_rad=o.heading_rad + q * math.pi / 2,
+                    )
+                )  # fmt: skip
         return TrackedObjectFrame(stamp, tuple(objs))
 
     return IntersectionMap(tuple(aps)), spat, traffic
+
+
+def _bag_scene(path: Path):  # type: ignore[no-untyped-def]
+    """(map, spat(stamp), traffic(stamp, n)) replaying a replay bag's tracked objects and SPaT
+    frame by frame, re-stamped to the soak's wall-clock stamps (SPaT times are relative to their
+    snapshot, so they stay right); ``n`` is ignored: the bag's traffic is what it is. After its
+    last frame the bag starts again (its vehicles jump back; a long enough bag avoids that)."""
+    import dataclasses
+
+    from yieldpred_ros.data.bagio import open_replay
+
+    replay = open_replay(path)
+    state: dict[str, object] = {"it": iter(()), "frame": None, "spat": {}, "laps": -1}
+
+    def advance() -> None:
+        nxt = next(state["it"], None)  # type: ignore[call-overload]
+        if nxt is None:
+            state["it"] = replay.frames()
+            state["laps"] = int(state["laps"]) + 1  # type: ignore[call-overload]
+            nxt = next(state["it"])  # type: ignore[call-overload]
+        state["frame"], state["spat"] = nxt
+
+    def spat(stamp: float) -> list[object]:
+        advance()
+        snaps = state["spat"].values()  # type: ignore[attr-defined]
+        return [dataclasses.replace(sp, stamp_s=stamp) for sp in snaps]
+
+    def traffic(stamp: float, n: int) -> object:
+        return dataclasses.replace(state["frame"], stamp_s=stamp)
+
+    traffic.laps = state  # type: ignore[attr-defined]
+    return replay.map, spat, traffic
 
 
 def _stamp_of(data: bytes) -> float:
@@ -145,6 +245,9 @@ def soak(
     intersections: int = 1,
     max_vehicles: int | None = None,
     extra_params: list[str] | None = None,
+    approaches: int = 1,
+    bag: Path | None = None,
+    flow: bool = False,
 ) -> dict[str, object]:
     import rclpy
     from rclpy.context import Context
@@ -165,7 +268,7 @@ def soak(
             cmd += ["-p", f"{name}:={value}"] if value is not None else []
         for item in extra_params or []:
             cmd += ["-p", item]
-    the_map, spats, traffic = _scene(intersections)
+    the_map, spats, traffic = _bag_scene(bag) if bag is not None else _scene(intersections, approaches, flow)
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
     ctx = Context()
@@ -251,7 +354,9 @@ def soak(
             stamp = round(max(stamp + 0.1, time.time()), 1)
             for snapshot in spats(stamp):
                 spat.publish(conversions.spat_to_msg(snapshot, t))
-            msg = conversions.tracked_frame_to_msg(traffic(stamp, n), t)
+            frame = traffic(stamp, n)
+            minute.setdefault("objects", []).append(float(len(frame.objects)))
+            msg = conversions.tracked_frame_to_msg(frame, t)
             if time.perf_counter() > t0 + warm:
                 now = time.perf_counter()
                 sent[round(stamp * 1e3)] = now
@@ -273,6 +378,8 @@ def soak(
                     "intentions_p99_ms": 1e3 * _p(minute["int"], 0.99),
                     "trajectories_p99_s": _p(minute["traj"], 0.99),
                     "trajectory_cycles": float(len(minute["traj"])),
+                    "objects_per_frame_median": _p(minute.get("objects", []), 0.5),
+                    "objects_per_frame_max": max(minute.get("objects", []), default=float("nan")),
                     "trajectory_cycle_max_ms": max(minute.get("traj_cycle_ms", []), default=float("nan")),
                     **{
                         f"trajectory_{k[5:]}_max": max(minute.get(k, []), default=float("nan"))
@@ -300,11 +407,14 @@ def soak(
     growth = (rss[-1] - rss[0]) / rss[0] if len(rss) >= 2 and rss[0] > 0 else float("nan")
     share = counts["fallbacks"] / counts["trajectories"] if counts["trajectories"] else float("nan")
     return {
-        "vehicles": n,
+        "vehicles": n if bag is None else "the bag's (objects_per_frame_* per minute)",
         "minutes": minutes,
         "layout": "default (trajectory node in its own process)" if isolate else "--one-process",
         "workers": workers if workers is not None else "parameter default",
         "intersections": intersections,
+        "approaches": approaches,
+        "bag": str(bag) if bag is not None else None,
+        "flow": flow,
         "max_vehicles": max_vehicles if max_vehicles is not None else "parameter default",
         "params": list(extra_params or []),
         "frames_sent": sent_total,
@@ -336,6 +446,14 @@ def main() -> int:
         help=f"copies of the intersection, {SPACING_M:g} m apart, sharing --vehicles (e.g. 600 over 4)",
     )
     ap.add_argument(
+        "--approaches",
+        type=int,
+        default=1,
+        choices=(1, 4),
+        help="1: every vehicle on one approach's 3 lanes (overlapping at 200: the pool's worst case); "
+        "4: split over the 4 approaches of each intersection (12 lanes, ~8.5 m apart at 200)",
+    )
+    ap.add_argument(
         "--max-vehicles", type=int, default=None, help="the trajectory node's max_vehicles parameter"
     )
     ap.add_argument(
@@ -344,6 +462,19 @@ def main() -> int:
         default=[],
         metavar="NAME:=VALUE",
         help="a node parameter for `yieldpred run --ros-args -p` (repeatable), e.g. cycle_budget_s:=0.35",
+    )
+    ap.add_argument(
+        "--flow",
+        action="store_true",
+        help="synthetic cars that move at their reported speed (default: bench_nodes' scene, whose "
+        "positions advance 1 m/s while they report 12 m/s)",
+    )
+    ap.add_argument(
+        "--bag",
+        type=Path,
+        default=None,
+        help="replay this bag's tracked objects and SPaT (re-stamped to the wall clock) instead of "
+        "the synthetic scene; --vehicles, --intersections and --approaches are then ignored",
     )
     ap.add_argument("--out", type=Path, default=None, help="also write the summary as JSON here")
     args = ap.parse_args()
@@ -363,6 +494,9 @@ def main() -> int:
         args.intersections,
         args.max_vehicles,
         args.param,
+        args.approaches,
+        args.bag,
+        args.flow,
     )
     summary = {k: v for k, v in result.items() if k != "per_minute"}
     print(json.dumps(summary, indent=1))
