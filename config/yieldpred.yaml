@@ -47,7 +47,7 @@
     period_s: 0.5             # prediction cadence in data time [s]
     max_slot_age_s: 1.0       # a slot whose data is older than this when due is skipped (0: never) [s]
     workers: 0                # processes sharing the solves, by lane (0: one per core, at most 8; 1: none)
-    lambda_budget_s: 0.25     # lambda updates start only this far into a cycle; the rest wait [s]
+    lambda_budget_s: 0.25     # with lambda_after_publish false: lambda updates start only this far into a cycle [s]
     cycle_budget_s: 0.45      # wall time a cycle may take per worker; vehicles not reached get flagged CV [s]
     lambda_after_publish: true  # lambda updates after the cycle is published (they change only the next one)
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s

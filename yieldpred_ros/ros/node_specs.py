@@ -165,8 +165,9 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
     ParamSpec(
         "lambda_budget_s",
         0.25,
-        "per-driver lambda updates start only while a cycle has run less than this [s]; the rest "
-        "wait for the next cycle, longest waiting first (counted on /diagnostics)",
+        "with lambda_after_publish false: per-driver lambda updates start only while a cycle has run "
+        "less than this [s]; the rest wait for the next cycle, longest waiting first (counted on "
+        "/diagnostics); after publishing only cycle_budget_s bounds them",
         0.0,
         10.0,
     ),

@@ -88,7 +88,9 @@ class PredictorConfig:
     lambda_budget_s: float = 0.25
     """Lambda updates start only while a cycle has run less than this [s]: they come after every
     vehicle is predicted and would otherwise stretch each loaded cycle to ``cycle_budget_s``;
-    the ones left wait for the next cycle, longest waiting first."""
+    the ones left wait for the next cycle, longest waiting first. Only without
+    ``lambda_after_publish``: after publishing they delay nothing but the next cycle, so the
+    cycle budget alone bounds them (counted from the cycle's start, publishing included)."""
     min_lambda_updates: int = 8
     """Lambda updates done per cycle even past ``lambda_budget_s`` (not past the cycle budget),
     so an overloaded cycle still refreshes some drivers' lambda, longest waiting first."""
@@ -101,7 +103,8 @@ class PredictorConfig:
     node): ``predict`` returns once every vehicle is predicted and the caller runs the updates
     with ``finish_cycle`` after publishing; they only change the next cycle's predictions, so
     the published ones are the same and reach subscribers the updates' time (up to ~0.13 s at
-    200 vehicles) sooner. Budgets still count from the cycle's start."""
+    200 vehicles) sooner. The updates then stop at ``cycle_budget_s`` from the cycle's start;
+    ``lambda_budget_s`` does not apply (nothing waits for them)."""
 
 
 @dataclass(frozen=True)
@@ -464,7 +467,10 @@ class TrajectoryPredictor:
         due.sort(key=lambda o: (self.lambdas.last_update(o[1].vehicle_id), o[1].distance_to_stop_bar_m))
         for k, (_ap, st) in enumerate(due):
             spent = time.perf_counter() - job.t_cycle
-            past_lambda_budget = spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
+            # after publishing nothing waits for them but the next cycle: the cycle budget alone
+            past_lambda_budget = (
+                not cfg.lambda_after_publish and spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
+            )
             if spent > cfg.cycle_budget_s or past_lambda_budget:
                 n_deferred = len(due) - k
                 break
