@@ -177,25 +177,20 @@ def _bag_scene(path: Path):  # type: ignore[no-untyped-def]
     from yieldpred_ros.data.bagio import open_replay
 
     replay = open_replay(path)
-    state: dict[str, object] = {"it": iter(()), "frame": None, "spat": {}, "laps": -1}
+    def frames():  # type: ignore[no-untyped-def]
+        while True:  # the bag again after its last frame
+            yield from replay.frames()
 
-    def advance() -> None:
-        nxt = next(state["it"], None)  # type: ignore[call-overload]
-        if nxt is None:
-            state["it"] = replay.frames()
-            state["laps"] = int(state["laps"]) + 1  # type: ignore[call-overload]
-            nxt = next(state["it"])  # type: ignore[call-overload]
-        state["frame"], state["spat"] = nxt
+    it = frames()
+    current: list[object] = []  # [frame, spat by intersection] of the frame being sent
 
     def spat(stamp: float) -> list[object]:
-        advance()
-        snaps = state["spat"].values()  # type: ignore[attr-defined]
-        return [dataclasses.replace(sp, stamp_s=stamp) for sp in snaps]
+        current[:] = next(it)
+        return [dataclasses.replace(sp, stamp_s=stamp) for sp in current[1].values()]  # type: ignore[attr-defined]
 
     def traffic(stamp: float, n: int) -> object:
-        return dataclasses.replace(state["frame"], stamp_s=stamp)
+        return dataclasses.replace(current[0], stamp_s=stamp)  # type: ignore[call-overload]
 
-    traffic.laps = state  # type: ignore[attr-defined]
     return replay.map, spat, traffic
 
 
