@@ -308,3 +308,65 @@ def test_traj_green_queue_waits_for_its_leader_but_its_head_goes(scene: Syntheti
         assert ("until its leader moves" in trajs[9102].status) == held
         if held:
             assert np.allclose(trajs[9102].speed_mps, 0.0)
+
+
+def _cruiser(scene: SyntheticScene, speed: float, accel: float, t: float) -> list[ApproachState]:
+    """One vehicle alone on green, 1.6 s of history at 0.1 s ending at ``t``: speed ``speed``
+    at ``t``, changing at ``accel``."""
+    from yieldpred_ros.core.types import PhaseState
+
+    ap = scene.map.approaches[0]
+    base = _states(scene, 10.0)[0]
+    out = []
+    for k in range(-16, 1):
+        dt = 0.1 * k
+        v = speed + accel * dt
+        d = 120.0 - (speed * dt + 0.5 * accel * dt * dt)
+        fields = dict(  # noqa: C408 (keyword form reads as the dataclass's fields)
+            stamp_s=t + dt, vehicle_id=77, intersection_id=ap.intersection_id,
+            direction=ap.direction, movement=ap.movement, distance_to_stop_bar_m=d,
+            lateral_offset_m=0.0, speed_mps=v, accel_mps2=accel, heading_rel_rad=0.0,
+            leader_id=-1, gap_m=math.nan, leader_speed_mps=math.nan, relative_speed_mps=math.nan,
+            phase=PhaseState.PROTECTED_MOVEMENT_ALLOWED, speed_limit_mps=15.0,
+        )  # fmt: skip
+        out.append(dataclasses.replace(base, **fields))
+    return out
+
+
+def _pass_speed_at_horizon(
+    scene: SyntheticScene, config: PredictorConfig, speed: float, accel: float
+) -> float:
+    config = dataclasses.replace(config, update_lambda=False)
+    pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, config)
+    hist = _cruiser(scene, speed, accel, 50.0)
+    for st in hist:
+        pred.observe([st])
+    (tj,) = pred.predict([hist[-1]], {}, 50.0)
+    assert tj.mode == Intention.PASS and not tj.fallback, tj.status
+    return float(tj.speed_mps[-1])
+
+
+def test_traj_observed_reference_speed_keeps_a_slow_cruiser_slow(scene: SyntheticScene) -> None:
+    # a driver cruising at 10 m/s under a 15 m/s limit: the limit pulls it up, its own
+    # reference (the highest speed seen while not accelerating) keeps it near its speed
+    limit = PredictorConfig(reference_speed="limit")
+    observed = PredictorConfig(reference_speed="observed")
+    v_limit = _pass_speed_at_horizon(scene, limit, 10.0, 0.0)
+    v_observed = _pass_speed_at_horizon(scene, observed, 10.0, 0.0)
+    assert v_limit > 10.3
+    assert abs(v_observed - 10.0) < 0.25 * (v_limit - 10.0)
+    # still getting up to speed (trend above reference_accel_mps2): the limit, as before
+    assert _pass_speed_at_horizon(scene, observed, 8.0, 1.0) == pytest.approx(
+        _pass_speed_at_horizon(scene, limit, 8.0, 1.0), abs=1e-9
+    )
+
+
+def test_traj_reference_speed_moves_the_target_not_the_ceiling() -> None:
+    from yieldpred_ros.core.trajectory.optimizer import OptimizerConfig, ProblemInput, speed_ceiling
+
+    w = TrajectoryWeights.default().effective(Intention.PASS, 0.5)
+    inp = ProblemInput(x0=-80.0, y0=0.0, v0=10.0, a0=0.0, psi0=0.0, v_lim=15.0, weights=w)
+    assert inp.v_target == 15.0
+    assert dataclasses.replace(inp, v_ref=10.0).v_target == 10.0
+    # the ceiling is a function of the limit only (v_ref is not an argument of it)
+    assert speed_ceiling(10.0, 0.0, inp.v_lim, OptimizerConfig()) == pytest.approx(1.15 * 15.0)

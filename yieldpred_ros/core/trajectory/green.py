@@ -18,7 +18,7 @@ import numpy as np
 
 from yieldpred_ros.core.tracks import ApproachTrack, is_test_vehicle
 from yieldpred_ros.core.trajectory.features import FeatureEvaluator
-from yieldpred_ros.core.trajectory.irl import Demonstration, IrlConfig, leader_rear_future
+from yieldpred_ros.core.trajectory.irl import Demonstration, IrlConfig, demo_reference, leader_rear_future
 from yieldpred_ros.core.trajectory.optimizer import ProblemInput
 from yieldpred_ros.core.types import Intention, PhaseState
 
@@ -71,8 +71,9 @@ def green_demonstrations(
                 x_queue=0.0,
                 i_launch=0,
                 cap=False,
+                v_ref=demo_reference(t, v, r, float(tr.f("speed_limit_mps")[r]), cfg),
             )
-            f = evaluator(s[fut], v[fut], a[fut], psi[fut], lead, prob.v_lim, 0.0, np.zeros(n))
+            f = evaluator(s[fut], v[fut], a[fut], psi[fut], lead, prob.v_target, 0.0, np.zeros(n))
             out.append(
                 Demonstration(
                     Intention.PASS, prob, s[fut].copy(), lat[fut].copy(), f, tr.vehicle_id, float(t[r])

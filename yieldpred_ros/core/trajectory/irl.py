@@ -39,6 +39,7 @@ from yieldpred_ros.core.trajectory.optimizer import (
     WarmStart,
 )
 from yieldpred_ros.core.trajectory.queue import launch_step
+from yieldpred_ros.core.trajectory.reference import ReferenceSpeedConfig, reference_speed
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import FloatArray, Intention
 
@@ -85,6 +86,9 @@ class IrlConfig:
     """... and its launch is where its speed rises above this again [m/s]."""
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     """The problem the weights are learned for (must match the predictor's)."""
+    reference: ReferenceSpeedConfig = field(default_factory=ReferenceSpeedConfig)
+    """The PASS mode's target speed (``reference.py``): the demonstrations' feature (a) and
+    their solves use it, and it is saved with the weights so the predictor uses the same."""
 
 
 @dataclass(frozen=True)
@@ -166,10 +170,11 @@ def demonstrations_from_episode(
             x_queue=x_queue,
             i_launch=i_launch,
             cap=ep.label == Intention.STOP,
+            v_ref=math.nan if stop else demo_reference(t, v, r, float(tr.f("speed_limit_mps")[r]), cfg),
         )
         mask = np.zeros(n)
         mask[:i_launch] = 1.0
-        f = evaluator(s[fut], v[fut], a[fut], psi[fut], lead, prob.v_lim, x_queue, mask)
+        f = evaluator(s[fut], v[fut], a[fut], psi[fut], lead, prob.v_target, x_queue, mask)
         out.append(
             Demonstration(ep.label, prob, s[fut].copy(), lat[fut].copy(), f, tr.vehicle_id, float(t[r]))
         )
@@ -284,8 +289,15 @@ def _learn_mode(
     return IrlResult(theta, norm, curve, converged)
 
 
+def demo_reference(t: FloatArray, v: FloatArray, r: int, v_lim: float, cfg: IrlConfig) -> float:
+    """The PASS target speed of a demonstration starting at row ``r`` of a track (its rows up to
+    ``r`` only, as the predictor sees a vehicle's history)."""
+    ceiling = cfg.optimizer.speed_ceiling_factor * v_lim
+    return reference_speed(t[: r + 1], v[: r + 1], float(t[r]), v_lim, ceiling, cfg.reference)
+
+
 def _with_weights(p: ProblemInput, w: FloatArray) -> ProblemInput:
-    return ProblemInput(p.x0, p.y0, p.v0, p.a0, p.psi0, p.v_lim, w, p.lead_rear, p.x_queue, p.i_launch, p.cap)
+    return replace(p, weights=w)
 
 
 def train_trajectory_weights(
@@ -328,7 +340,8 @@ def train_trajectory_weights_from(
         "n_demos_stop": len(demos[Intention.STOP]),
         "converged_pass": rp.converged,
         "converged_stop": rs.converged,
-        "irl": {k: v for k, v in asdict(cfg).items() if k != "optimizer"},
+        "irl": {k: v for k, v in asdict(cfg).items() if k not in ("optimizer", "reference")}
+        | {"reference": cfg.reference.to_dict()},
         "optimizer": asdict(cfg.optimizer),
     }
     curves = {"pass": rp.curve, "stop": rs.curve}

@@ -218,6 +218,14 @@ class ProblemInput:
     """Points 1..i_launch are before launch: f6 and the cap x <= x_queue apply there."""
     cap: bool = False
     """Whether to cap x <= x_queue before launch (stop mode)."""
+    v_ref: float = math.nan
+    """The speed feature's target when it is not the limit (a driver's own reference speed,
+    ``PredictorConfig.reference_speed``); NaN: ``v_lim``. The speed ceiling stays on ``v_lim``."""
+
+    @property
+    def v_target(self) -> float:
+        """What the speed feature (a) pulls towards: ``v_ref`` if set, else ``v_lim``."""
+        return self.v_ref if math.isfinite(self.v_ref) else self.v_lim
 
 
 def _shift_stages(vec: FloatArray, n: int, steps: int) -> FloatArray:
@@ -530,7 +538,7 @@ class TrajectoryOptimizer:
             traj["psi"],
             lead,
             has,
-            inp.v_lim,
+            inp.v_target,
             inp.x_queue,
             mask,
             cfg.features,
@@ -606,7 +614,7 @@ class TrajectoryOptimizer:
         has, lead = self._lead(inp)
         mask, cap = self._mask_cap(inp)
         p_lon = np.concatenate(
-            [[inp.x0, v0, a0, inp.v_lim], wts, [inp.x_queue, has], lead, mask, cap, np.cos(psi_prev), psi]
+            [[inp.x0, v0, a0, inp.v_target], wts, [inp.x_queue, has], lead, mask, cap, np.cos(psi_prev), psi]
         )
         x0_lon = self._cold_lon(inp.x0, v0, a0, psi_prev)
         capped = cap < NO_CAP_M
@@ -724,7 +732,7 @@ class TrajectoryOptimizer:
         mask, cap = self._mask_cap(inp)
         Ma, Mv = self._Ma, self._Mv
         Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx = lon_setup(
-            float(inp.x0), v0, a0, float(inp.v_lim), w, psi0, psi, mask, cap, float(inp.x_queue), tau,
+            float(inp.x0), v0, a0, float(inp.v_target), w, psi0, psi, mask, cap, float(inp.x_queue), tau,
             Ma, Mv, self._ShMv, self._MvtMv, self._limits,
         )  # fmt: skip
         uba[:n] = speed_ceiling(v0, a0, float(inp.v_lim), cfg) - bv  # rows :n are v = bv + Mv z
@@ -799,7 +807,7 @@ class TrajectoryOptimizer:
         lon0 = tuple(c(u, dtype=np.float64) for u in lon_w) if lon_w is not None else (e, e, e)
         lat0 = tuple(c(u, dtype=np.float64) for u in lat_w) if lat_w is not None else (e, e, e)
         out = solve_condensed_k(
-            float(inp.x0), float(inp.y0), v0, a0, psi0, float(inp.v_lim), w, float(inp.x_queue), tau,
+            float(inp.x0), float(inp.y0), v0, a0, psi0, float(inp.v_target), w, float(inp.x_queue), tau,
             speed_ceiling(v0, a0, float(inp.v_lim), cfg), has, lead, mask, cap, a_fix, a_rel,
             lat_w is not None, lat0[0], lat0[2], lon_w is not None, lon0[0], lon0[1], lon0[2],
             self._Ml, self._MltMl, self._Ml_sum, self._lat_limits, self._Ma, self._Mv, self._ShMv,

@@ -63,6 +63,9 @@ START_TIMEOUT_S = 120.0
 _FLUSH_OPS = 20
 """Queued operations sent to a worker without waiting for its next cycle (observations at 10 Hz
 while no prediction is due)."""
+_START_KEEP_OPS = 50
+"""Queued operations a still-starting worker keeps (the rest are dropped): 5 s of observations
+at 10 Hz, more than the history a prediction needs (the reference speed's 4 s window)."""
 _REBALANCE = 1.3
 """A lane moves to the least loaded worker when the most loaded one has this times the mean."""
 
@@ -326,8 +329,8 @@ class PredictorPool:
             if r.ready:
                 with contextlib.suppress(OSError):  # it died: the next predict restarts it
                     r.send(self._flush(r), reply=False)
-            else:  # still starting: what it needs is the last lambda history's worth
-                del r.pending[: len(r.pending) - _FLUSH_OPS]
+            elif len(r.pending) > _START_KEEP_OPS:  # still starting: the last history's worth
+                del r.pending[: len(r.pending) - _START_KEEP_OPS]
 
     @staticmethod
     def _flush(r: _Remote) -> list[tuple[Any, ...]]:

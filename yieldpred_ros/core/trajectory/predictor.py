@@ -25,7 +25,7 @@ import math
 import time
 from collections import defaultdict, deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -40,6 +40,7 @@ from yieldpred_ros.core.trajectory.optimizer import (
     WarmStart,
 )
 from yieldpred_ros.core.trajectory.queue import QueueConfig, QueueSlot, launch_step, queue_slot, red_end_time
+from yieldpred_ros.core.trajectory.reference import LIMIT, ReferenceSpeedConfig, reference_speed
 from yieldpred_ros.core.trajectory.uncertainty import UncertaintyModel
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import (
@@ -85,6 +86,10 @@ class PredictorConfig:
     simulator's ngsim noise profile, whose accelerations are the noisiest."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
+    reference_speed: str = "weights"
+    """The PASS mode's target speed (``core.trajectory.reference``): "weights" (what the weights
+    were learned with, ``TrajectoryWeights.reference``), or "limit" / "observed" to override
+    that (ablations; the weights then meet a target they were not learned for)."""
     lambda_budget_s: float = 0.25
     """Lambda updates start only while a cycle has run less than this [s]: they come after every
     vehicle is predicted and would otherwise stretch each loaded cycle to ``cycle_budget_s``;
@@ -194,7 +199,11 @@ class TrajectoryPredictor:
         self.map = map
         self.config = cfg = config or PredictorConfig()
         self.optimizer = TrajectoryOptimizer(cfg.optimizer)
-        self.lambdas = DriverLambdaTracker(cfg.driver_lambda)
+        self._reference = self._reference_config(weights, cfg)
+        self._lambda_config = replace(
+            cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
+        )  # the history also gives the reference speed: keep as much as its window needs
+        self.lambdas = DriverLambdaTracker(self._lambda_config)
         self._warm: dict[tuple[int, int], tuple[float, WarmStart]] = {}
         # past warm starts per (vehicle, mode), oldest first: the lambda candidates start from
         # a state ``window_s`` old, and the solution made at that state is their warm start
@@ -206,11 +215,22 @@ class TrajectoryPredictor:
         self._lambda_job: _LambdaJob | None = None
         self._lambda_done = (0, 0, math.nan)  # updates, deferred, ms of the last finished job
 
+    @staticmethod
+    def _reference_config(weights: TrajectoryWeights, cfg: PredictorConfig) -> ReferenceSpeedConfig:
+        learned = weights.reference
+        if cfg.reference_speed == "weights":
+            return learned
+        if cfg.reference_speed == "limit":
+            return LIMIT
+        if cfg.reference_speed == "observed":
+            return learned if learned.kind == "observed" else replace(learned, kind="observed")
+        raise ValueError(f"reference_speed must be weights, limit or observed, not {cfg.reference_speed!r}")
+
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget everything keyed by time -- per-vehicle lambda and its history, warm starts,
         last states -- as when time restarts (a replay loop); weights, map and config stay."""
-        self.lambdas = DriverLambdaTracker(self.config.driver_lambda)
+        self.lambdas = DriverLambdaTracker(self._lambda_config)
         self._warm.clear()
         self._warm_hist.clear()
         self._last_states.clear()
@@ -557,7 +577,20 @@ class TrajectoryPredictor:
             x_queue=slot.x_queue_m if stop else 0.0,
             i_launch=launch_step(slot.t_launch_s, st.stamp_s, n, dt) if stop else 0,
             cap=stop,
+            v_ref=math.nan if stop else self._reference_speed(st, v_lim),
         )
+
+    def _reference_speed(self, st: ApproachState, v_lim: float, at_s: float | None = None) -> float:
+        """The PASS mode's speed target from the vehicle's observed history up to ``at_s``
+        (default: the state's stamp); NaN: the limit."""
+        ref = self._reference
+        if ref.kind == "limit":
+            return math.nan
+        hist = self.lambdas.history(st.vehicle_id)
+        t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=len(hist))
+        v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=len(hist))
+        ceiling = self.config.optimizer.speed_ceiling_factor * v_lim
+        return reference_speed(t, v, st.stamp_s if at_s is None else at_s, v_lim, ceiling, ref)
 
     def _initial_accel(self, st: ApproachState) -> float:
         """The optimiser's initial acceleration (``PredictorConfig.initial_accel``)."""
@@ -611,6 +644,9 @@ class TrajectoryPredictor:
                     lead = np.asarray(rear0 + max(v_l, 0.0) * (t_pts - start.stamp_s), dtype=np.float64)
             slot = queue_slot(start, None, None, red_end_time(start, self.config.queue), self.config.queue)
             inp = self._problem(start, mode, lam, lead, slot, start.stamp_s)
+            if mode == Intention.PASS and self._reference.kind != "limit":
+                # lambda is chosen for the target the next prediction uses: the one seen now
+                inp = replace(inp, v_ref=self._reference_speed(start, inp.v_lim, now_s))
             if self._standing(inp):
                 return np.full(len(stamps), inp.x0), np.full(len(stamps), inp.y0)
             warm = chain[-1] if chain else self._past_warm(start.vehicle_id, mode, start.stamp_s)

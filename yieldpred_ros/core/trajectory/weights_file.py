@@ -13,6 +13,7 @@ import numpy as np
 from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.safe_load import SafeLoadError, load_json_file
 from yieldpred_ros.core.trajectory.features import FEATURE_NAMES, N_FEATURES, PASS_MASK, STOP_MASK
+from yieldpred_ros.core.trajectory.reference import ReferenceSpeedConfig
 from yieldpred_ros.core.types import FloatArray, Intention
 
 FORMAT = "yieldpred.trajectory_weights"
@@ -65,6 +66,13 @@ class TrajectoryWeights:
             theta, norm, mask = self.theta_pass, self.normalisers_pass, PASS_MASK
         out: FloatArray = np.asarray(theta) / np.asarray(norm) * mask * lambda_scale(driver_lambda)
         return out
+
+    @property
+    def reference(self) -> ReferenceSpeedConfig:
+        """The PASS target speed the weights were learned with (``reference.py``); files from
+        before it learned against the speed limit."""
+        irl = self.config.get("irl") if isinstance(self.config, dict) else None
+        return ReferenceSpeedConfig.from_dict(irl.get("reference") if isinstance(irl, dict) else None)
 
     @classmethod
     def default(cls) -> TrajectoryWeights:
@@ -138,6 +146,12 @@ class TrajectoryWeights:
             if not all(math.isfinite(x) and x > 0.0 for x in vals):
                 raise ModelFileError(f"{where}: {key} must be finite and > 0, got {list(vals)}")
             vecs[key] = vals
+        irl = data.get("config", {}).get("irl") if isinstance(data.get("config"), dict) else None
+        if isinstance(irl, dict) and "reference" in irl:
+            try:
+                ReferenceSpeedConfig.from_dict(irl["reference"])
+            except (TypeError, ValueError) as exc:
+                raise ModelFileError(f"{where}: config.irl.reference: {exc}") from None
         return cls(
             vecs["theta_pass"],
             vecs["theta_stop"],

@@ -1,0 +1,105 @@
+"""A driver's own reference speed: what the PASS mode's speed feature (a) pulls towards.
+
+The paper's feature (a) is the deviation from the speed limit. Drivers do not cruise at the
+limit: the simulator's desired speeds spread by 7-8 % around 0.95-1.02 x the limit, and a real
+corridor's more. A cost that pulls every driver to the limit makes the pass mode speed up slow
+cruisers and slow down fast ones, and is why constant velocity beat the pass mode on vehicles
+that went through (issue 11). The observed reference is the highest speed the vehicle was seen
+at over the last ``window_s``, unless it is still getting up to speed (its speed trend over
+``trend_window_s`` above ``accel_mps2``: a queue discharging on green), when the limit is kept;
+either way no higher than the speed ceiling.
+
+One function serves the predictor (from the vehicle's observed history, causal) and the IRL
+demonstrations (from the track's rows up to the demonstration's start), so the cost is learned
+with the reference it is used with. Plain numpy, no ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from yieldpred_ros.core.types import FloatArray
+
+KINDS = ("limit", "observed")
+
+
+@dataclass(frozen=True)
+class ReferenceSpeedConfig:
+    """How the PASS mode's target speed is chosen (saved with the weights it was learned with)."""
+
+    kind: str = "observed"
+    """"limit" (the paper's feature (a)) or "observed" (module docstring)."""
+    window_s: float = 4.0
+    """How far back the highest observed speed is taken [s]."""
+    trend_window_s: float = 1.0
+    """Window of the least-squares speed trend [s]."""
+    accel_mps2: float = 0.3
+    """Above this trend the vehicle is still getting up to speed: the limit is its target."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"reference speed kind must be one of {', '.join(KINDS)}, not {self.kind!r}")
+        for name in ("window_s", "trend_window_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"reference speed {name} must be a positive time in seconds, not {value!r}")
+        if not math.isfinite(self.accel_mps2):
+            raise ValueError(f"reference speed accel_mps2 must be finite, not {self.accel_mps2!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "window_s": self.window_s,
+            "trend_window_s": self.trend_window_s,
+            "accel_mps2": self.accel_mps2,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ReferenceSpeedConfig:
+        """From a weights file's ``config.irl.reference``; files without one learned against the
+        limit."""
+        if data is None:
+            return cls(kind="limit")
+        if not isinstance(data, dict):
+            raise ValueError(f"reference speed must be a mapping, not {type(data).__name__}")
+        unknown = set(data) - {"kind", "window_s", "trend_window_s", "accel_mps2"}
+        if unknown:
+            raise ValueError(f"reference speed has unknown keys: {', '.join(sorted(unknown))}")
+        return cls(**data)
+
+
+LIMIT = ReferenceSpeedConfig(kind="limit")
+
+
+def speed_trend(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> float | None:
+    """Least-squares slope of the speeds ``v`` at times ``t`` over ``window_s`` up to ``now_s``;
+    None with fewer than 3 points or under half a window."""
+    keep = (t >= now_s - window_s - 1e-6) & (t <= now_s + 1e-6) & np.isfinite(v)
+    tt, vv = t[keep], v[keep]
+    if len(tt) < 3 or tt[-1] - tt[0] < 0.5 * window_s - 1e-6:
+        return None
+    tc = tt - tt.mean()
+    return float(np.dot(tc, vv - vv.mean()) / np.dot(tc, tc))
+
+
+def reference_speed(
+    t: FloatArray, v: FloatArray, now_s: float, v_lim: float, ceiling: float, cfg: ReferenceSpeedConfig
+) -> float:
+    """The target speed at ``now_s`` from the speeds ``v`` observed at times ``t`` (up to and
+    including ``now_s``; later rows are ignored), or NaN for "the limit" (``kind`` "limit", too
+    little history, or still accelerating). ``ceiling``: the highest target allowed [m/s]."""
+    if cfg.kind == "limit":
+        return math.nan
+    t = np.asarray(t, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    trend = speed_trend(t, v, now_s, cfg.trend_window_s)
+    if trend is None or trend > cfg.accel_mps2:
+        return math.nan
+    keep = (t >= now_s - cfg.window_s - 1e-6) & (t <= now_s + 1e-6) & np.isfinite(v)
+    if not keep.any():
+        return math.nan
+    return min(float(np.max(v[keep])), ceiling) if math.isfinite(ceiling) else float(np.max(v[keep]))
