@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -99,20 +98,17 @@ def test_episodes_tracks_reject_non_positive_gap() -> None:
         TrackBuilder(max_gap_s=0.0)
 
 
-def test_episodes_tracks_build_a_million_rows_quickly() -> None:
-    """~ a 30-minute corridor's worth of rows (1 M states) in well under a minute."""
+def test_episodes_tracks_build_a_million_rows() -> None:
+    """~ a 30-minute corridor's worth of rows (1 M states); how fast is for `make bench`."""
     assoc = ApproachAssociator(MAP)
     template = assoc.associate_columns(frame(0.0, *[(i, -140.0 + 0.7 * i) for i in range(200)]), {})
     n_frames = 5000
     builder = TrackBuilder()
-    t0 = time.perf_counter()
     for k in range(n_frames):
         cols = dict(template.columns)
         cols["stamp_s"] = np.full(len(template), 0.1 * k)
         cols["vehicle_id"] = template.columns["vehicle_id"] + 1000 * (k // 600)  # new cars each minute
         builder.add(type(template)(0.1 * k, cols, (), {}, (), (), len(template)))
     tracks = builder.build()
-    elapsed = time.perf_counter() - t0
     assert builder.rows == 200 * n_frames
     assert len(tracks) == 200 * math.ceil(n_frames / 600)
-    assert elapsed < 20.0
