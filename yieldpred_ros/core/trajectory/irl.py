@@ -340,8 +340,7 @@ def train_trajectory_weights_from(
         "n_demos_stop": len(demos[Intention.STOP]),
         "converged_pass": rp.converged,
         "converged_stop": rs.converged,
-        "irl": {k: v for k, v in asdict(cfg).items() if k not in ("optimizer", "reference")}
-        | {"reference": cfg.reference.to_dict()},
+        "irl": {k: v for k, v in asdict(cfg).items() if k != "optimizer"},
         "optimizer": asdict(cfg.optimizer),
     }
     curves = {"pass": rp.curve, "stop": rs.curve}

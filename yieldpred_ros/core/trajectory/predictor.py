@@ -40,7 +40,7 @@ from yieldpred_ros.core.trajectory.optimizer import (
     WarmStart,
 )
 from yieldpred_ros.core.trajectory.queue import QueueConfig, QueueSlot, launch_step, queue_slot, red_end_time
-from yieldpred_ros.core.trajectory.reference import LIMIT, ReferenceSpeedConfig, reference_speed
+from yieldpred_ros.core.trajectory.reference import LIMIT, ReferenceSpeedConfig, reference_speed, speed_trend
 from yieldpred_ros.core.trajectory.uncertainty import UncertaintyModel
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import (
@@ -586,9 +586,7 @@ class TrajectoryPredictor:
         ref = self._reference
         if ref.kind == "limit":
             return math.nan
-        hist = self.lambdas.history(st.vehicle_id)
-        t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=len(hist))
-        v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=len(hist))
+        t, v = self._history_arrays(st.vehicle_id)
         ceiling = self.config.optimizer.speed_ceiling_factor * v_lim
         return reference_speed(t, v, st.stamp_s if at_s is None else at_s, v_lim, ceiling, ref)
 
@@ -605,18 +603,15 @@ class TrajectoryPredictor:
     def _speed_trend(self, st: ApproachState) -> float | None:
         """Least-squares slope of the vehicle's observed speeds over the ``accel_window_s`` up to
         ``st`` (its own history: causal), None with fewer than 3 points or under half a window."""
-        w = self.config.accel_window_s
-        pts = [
-            (h.stamp_s, h.speed_mps)
-            for h in self.lambdas.history(st.vehicle_id)
-            if st.stamp_s - w - 1e-6 <= h.stamp_s <= st.stamp_s + 1e-6 and math.isfinite(h.speed_mps)
-        ]
-        if len(pts) < 3 or pts[-1][0] - pts[0][0] < 0.5 * w - 1e-6:
-            return None
-        t = np.array([p[0] for p in pts]) - st.stamp_s
-        v = np.array([p[1] for p in pts])
-        tc = t - t.mean()
-        return float(np.dot(tc, v - v.mean()) / np.dot(tc, tc))
+        t, v = self._history_arrays(st.vehicle_id)
+        return speed_trend(t, v, st.stamp_s, self.config.accel_window_s)
+
+    def _history_arrays(self, vehicle_id: int) -> tuple[FloatArray, FloatArray]:
+        """Stamps and speeds of the vehicle's observed history, oldest first."""
+        hist = self.lambdas.history(vehicle_id)
+        t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=len(hist))
+        v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=len(hist))
+        return t, v
 
     def _candidate_fn(self, mode: Intention, now_s: float):  # type: ignore[no-untyped-def]
         """Prediction from a past state for one lambda candidate, with the leader's observed path."""
@@ -624,6 +619,7 @@ class TrajectoryPredictor:
         # candidates of one update share their start state: each solve warm-starts from the
         # previous candidate's solution, the first from the prediction made at that state
         chain: list[WarmStart] = []
+        v_ref_now: list[float] = []  # the target seen now, the same for every candidate
 
         def run(lam: float, start: ApproachState, stamps: FloatArray) -> tuple[FloatArray, FloatArray] | None:
             if self._bad_input(start, self.map.find(start.intersection_id, start.direction, start.movement)):
@@ -646,7 +642,9 @@ class TrajectoryPredictor:
             inp = self._problem(start, mode, lam, lead, slot, start.stamp_s)
             if mode == Intention.PASS and self._reference.kind != "limit":
                 # lambda is chosen for the target the next prediction uses: the one seen now
-                inp = replace(inp, v_ref=self._reference_speed(start, inp.v_lim, now_s))
+                if not v_ref_now:
+                    v_ref_now.append(self._reference_speed(start, inp.v_lim, now_s))
+                inp = replace(inp, v_ref=v_ref_now[0])
             if self._standing(inp):
                 return np.full(len(stamps), inp.x0), np.full(len(stamps), inp.y0)
             warm = chain[-1] if chain else self._past_warm(start.vehicle_id, mode, start.stamp_s)

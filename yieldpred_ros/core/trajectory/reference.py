@@ -17,7 +17,7 @@ with the reference it is used with. Plain numpy, no ROS.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -51,12 +51,7 @@ class ReferenceSpeedConfig:
             raise ValueError(f"reference speed accel_mps2 must be finite, not {self.accel_mps2!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "kind": self.kind,
-            "window_s": self.window_s,
-            "trend_window_s": self.trend_window_s,
-            "accel_mps2": self.accel_mps2,
-        }
+        return asdict(self)
 
     @classmethod
     def from_dict(cls, data: Any) -> ReferenceSpeedConfig:
@@ -66,7 +61,7 @@ class ReferenceSpeedConfig:
             return cls(kind="limit")
         if not isinstance(data, dict):
             raise ValueError(f"reference speed must be a mapping, not {type(data).__name__}")
-        unknown = set(data) - {"kind", "window_s", "trend_window_s", "accel_mps2"}
+        unknown = set(data) - {f.name for f in fields(cls)}
         if unknown:
             raise ValueError(f"reference speed has unknown keys: {', '.join(sorted(unknown))}")
         return cls(**data)
