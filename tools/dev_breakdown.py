@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     from yieldpred_ros.workflow import (
         load_episodes,
         load_intention,
+        load_stopping,
         load_trajectory,
         load_trajectory_baselines,
     )
@@ -70,13 +71,21 @@ def main(argv: list[str] | None = None) -> int:
                 return
             yield frame, spat
 
-    run = run_chain(replay.map, frames(), model, weights, cfg, progress=True, desc="node chain")
+    stopping = load_stopping(args.models)
+    run = run_chain(
+        replay.map, frames(), model, weights, cfg, progress=True, desc="node chain", stopping=stopping
+    )
     sc = score_predictions(
         run.predictions, run.states, run.by_stamp, run.truth, replay.map, idm, episode_windows(ds.episodes)
     )
     signal = np.asarray(sc.signal)
     moving = sc.speed >= 0.3
     p, s = int(Intention.PASS), int(Intention.STOP)
+    # a window runs 3 s past the bar: by then the state may be on the next intersection's approach
+    here = np.array(
+        [run.states[k].intersection_id == i for k, i in zip(sc.keys, sc.episode_intersection, strict=True)],
+        dtype=bool,
+    ).reshape(len(sc.keys))
     rows = [
         ("every vehicle", np.ones(len(sc.keys), bool)),
         ("moving", moving),
@@ -85,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         ("went through", sc.episode_label == p),
         ("went through, PASS most likely", (sc.episode_label == p) & (sc.mode == p)),
         ("went through, STOP most likely", (sc.episode_label == p) & (sc.mode == s)),
+        ("went through, at its intersection", (sc.episode_label == p) & here),
+        ("went through, at the next one", (sc.episode_label == p) & ~here),
         ("stopped", sc.episode_label == s),
         ("stopped, STOP most likely", (sc.episode_label == s) & (sc.mode == s)),
         ("stopped, PASS most likely", (sc.episode_label == s) & (sc.mode == p)),

@@ -15,6 +15,7 @@ from typing import Any
 from yieldpred_ros.core.errors import ConfigError, YieldpredError
 from yieldpred_ros.workflow import (
     load_intention,
+    load_stopping,
     load_trajectory,
     load_trajectory_baselines,
     write_json_atomic,
@@ -139,8 +140,9 @@ def _offline(bag: Path, models: Path) -> Any:
     replay = open_replay(bag)
     model, weights = load_intention(models), load_trajectory(models)
     return replay, run_chain(
-        replay.map, replay.frames(), model, weights, keep_intentions=True, side_intention=NaivePredictor()
-    )
+        replay.map, replay.frames(), model, weights, keep_intentions=True, side_intention=NaivePredictor(),
+        stopping=load_stopping(models),
+    )  # fmt: skip
 
 
 def run_demo(opts: DemoOptions) -> int:

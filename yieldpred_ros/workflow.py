@@ -490,6 +490,16 @@ def load_red_light(model_dir: Path) -> Any:
     return RedLightParams.load(path)
 
 
+def load_stopping(model_dir: Path) -> Any:
+    """The red-light model whose stopping term corrects the trajectory stage's mode
+    probabilities (``core.modes``): the models' ``red_light.json``, else the
+    documented prior, as the trajectory node loads it."""
+    from yieldpred_ros.core.red_light import RED_LIGHT_FILE, RedLightParams
+
+    path = Path(model_dir) / RED_LIGHT_FILE
+    return RedLightParams.load(path) if path.is_file() else RedLightParams()
+
+
 def evaluate_red_light_stage(ds: Any, model_dir: Path, plots_dir: Path, progress: bool) -> dict[str, Any]:
     """The ``red_light_running`` report block: the stages for vehicles facing yellow or red only."""
     from yieldpred_ros.evaluation.red_light import evaluate_red_light, prepare
@@ -531,6 +541,7 @@ def evaluate_trajectory_stage(
     model, weights = load_intention(model_dir), load_trajectory(model_dir)
     baselines = load_trajectory_baselines(model_dir)
     uncertainty = load_uncertainty(model_dir)  # None: no covariances (calibration not reported)
+    stopping = load_stopping(model_dir)
 
     t0 = time.perf_counter()
     chosen = list(ds.episodes) if n_episodes is None else paper_subset(ds.episodes, n_episodes, "test")
@@ -541,6 +552,7 @@ def evaluate_trajectory_stage(
         run = run_chain(
             replay.map, replay.frames(), intention, weights, config,
             progress=progress, total_frames=replay.frame_count, desc=desc, uncertainty=uncertainty,
+            stopping=stopping,
         )  # fmt: skip
         if truth_bag is not None:
             run.truth = ground_truth_of(open_replay(truth_bag).frames())
@@ -615,7 +627,8 @@ def _ablation_ade(
         intention = OracleIntention(model, by_vehicle)
     else:
         config = PredictorConfig(update_lambda=False)
-    run = run_chain(replay.map, replay.frames(), intention, weights, config)
+    stopping = load_stopping(model_dir)
+    run = run_chain(replay.map, replay.frames(), intention, weights, config, stopping=stopping)
     if truth_bag is not None:
         run.truth = ground_truth_of(open_replay(truth_bag).frames())
     sc = score_predictions(run.predictions, run.states, run.by_stamp, run.truth, replay.map, idm, windows)
@@ -650,6 +663,7 @@ def calibrate_models(bag: Path, model_dir: Path, *, progress: bool = True) -> di
     run = run_chain(
         replay.map, replay.frames(), model, weights, None,
         progress=progress, total_frames=replay.frame_count, desc="calibration chain",
+        stopping=load_stopping(model_dir),
     )  # fmt: skip
     t1 = time.perf_counter()
     residuals = residuals_of(run.predictions, run.states, run.truth, replay.map)

@@ -17,6 +17,7 @@ from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.red_light import (
     RedLightParams,
     WarningConfig,
+    assess,
     naive_rule,
     p_no_stop,
     path_crossing,
@@ -25,7 +26,14 @@ from yieldpred_ros.core.red_light import (
     time_to_bar_rule,
 )
 from yieldpred_ros.core.tracks import ApproachTrack
-from yieldpred_ros.core.types import ApproachState, Intention, PhaseState, PredictedTrajectory
+from yieldpred_ros.core.types import (
+    ApproachState,
+    Intention,
+    IntentionEstimate,
+    IntentionSource,
+    PhaseState,
+    PredictedTrajectory,
+)
 from yieldpred_ros.evaluation.red_light import Prepared, StageRow, fit_red_light, metrics_at, score_units
 
 YELLOW_S, RED_S = 10.0, 14.0  # yellow 10-14 s, red from 14 s, green from 40 s
@@ -278,7 +286,7 @@ def test_warnings_and_all_red_advice_capped_by_the_parameter() -> None:
     calm = state(15.0, 90.0, 10.0, vid=8, phase=R)
     other = replace(state(15.0, 50.0, 12.0, vid=9, phase=R), intersection_id=2)
     params = RedLightParams()
-    warnings, advice = red_light_warnings([runner, calm, other], [], params, WarningConfig(), 15.0)
+    warnings, advice = red_light_warnings([runner, calm, other], [], {}, params, WarningConfig(), 15.0)
     assert [w.vehicle_id for w in warnings] == [7]
     w = warnings[0]
     assert w.probability > 0.9 and w.crossing_s == pytest.approx(15.8) and w.warning_s == 15.0
@@ -287,7 +295,22 @@ def test_warnings_and_all_red_advice_capped_by_the_parameter() -> None:
     # clears 20 m + 4.5 m past the bar at 15 m/s after crossing at 15.8 s
     assert by_int[1].duration_s == pytest.approx(0.8 + 24.5 / 15.0)
     assert not by_int[2].extension_advised and by_int[2].duration_s == 0.0
-    _, capped = red_light_warnings([runner], [], params, WarningConfig(max_extension_s=1.0), 15.0)
+    _, capped = red_light_warnings([runner], [], {}, params, WarningConfig(max_extension_s=1.0), 15.0)
     assert capped[0].duration_s == 1.0
-    none, _ = red_light_warnings([runner], [], params, WarningConfig(threshold=1.0), 15.0)
+    none, _ = red_light_warnings([runner], [], {}, params, WarningConfig(threshold=1.0), 15.0)
     assert none == []
+
+
+def test_the_risk_takes_the_intentions_p_pass_not_the_corrected_pass_mode() -> None:
+    """The published PASS mode already holds the stopping term's share (core.modes):
+    the risk counts that term once, from the intention's own P(pass)."""
+    params = RedLightParams()
+    st = state(12.0, 32.0, 15.0)  # yellow, 2 s left, arrives just after red at its speed
+    est = IntentionEstimate(st.vehicle_id, st.stamp_s, 0.2, 0.8, IntentionSource.LEARNED, "")
+    path = _pass_path(st, 5.0, 0.9)  # published at 0.9 after the correction
+    t_c, v_c = path_crossing(path)
+    risk = assess(st, [path], params, est)
+    assert risk is not None
+    assert risk.p_pass == pytest.approx(0.2)
+    assert risk.probability == pytest.approx(risk_from(st, 0.2, t_c, v_c, params).probability)
+    assert risk.probability != pytest.approx(risk_from(st, 0.9, t_c, v_c, params).probability)

@@ -6,8 +6,9 @@ For every vehicle upstream of the bar whose signal group shows yellow or red (``
            + P(stop) * P(cannot or does not stop | required deceleration, acceleration)
 
 * ``P(pass)``/``P(stop)``: the intention stage's probabilities as the trajectory stage
-  published them (its PASS and STOP modes). During red the intention rule gives P(pass) = 0,
-  so only the second term is left; during yellow the network's posterior weighs both.
+  would publish them before its own stopping correction (``core.modes``). During
+  red the intention rule gives P(pass) = 0, so only the second term is left; during yellow the
+  network's posterior weighs both.
 * ``P(crosses after red | pass)``: the PASS trajectory's predicted bar-crossing time (where its
   front distance reaches 0; beyond the 3 s horizon extrapolated at its last speed) against
   the red onset, with a Gaussian timing error whose bias and spread (growing with how far
@@ -45,7 +46,8 @@ import numpy as np
 
 from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.intention.naive import max_travel_distance
-from yieldpred_ros.core.types import ApproachState, Intention, PredictedTrajectory
+from yieldpred_ros.core.modes import intention_modes, pass_probability
+from yieldpred_ros.core.types import ApproachState, Intention, IntentionEstimate, PredictedTrajectory
 
 RED_LIGHT_FORMAT = "yieldpred-red-light"
 RED_LIGHT_VERSION = 2
@@ -258,13 +260,18 @@ def p_late(crossing_s: float, now_s: float, red_onset_s: float, params: RedLight
 
 
 def assess(
-    st: ApproachState, modes: Sequence[PredictedTrajectory], params: RedLightParams
+    st: ApproachState,
+    modes: Sequence[PredictedTrajectory],
+    params: RedLightParams,
+    intention: IntentionEstimate | None,
 ) -> RedLightRisk | None:
-    """The risk of one vehicle from its state and its published modes (None: not applicable)."""
+    """The risk of one vehicle from its state, its intention and its published modes' PASS path
+    (None: not applicable). P(pass) is the intention's (``core.modes.intention_modes``),
+    not the published PASS mode's, which already holds the stopping term's share."""
     if not applicable(st, params):
         return None
     pass_traj = next((m for m in modes if m.mode == Intention.PASS), None)
-    p_pass = float(pass_traj.probability) if pass_traj is not None else 0.0
+    p_pass = pass_probability(intention_modes(st, intention))
     t_pass, v_pass = path_crossing(pass_traj) if pass_traj is not None else (math.nan, math.nan)
     return risk_from(st, p_pass, t_pass, v_pass, params)
 
@@ -371,6 +378,7 @@ class WarningConfig:
 def red_light_warnings(
     states: Sequence[ApproachState],
     predictions: Sequence[PredictedTrajectory],
+    intentions: Mapping[int, IntentionEstimate],
     params: RedLightParams,
     config: WarningConfig,
     now_s: float,
@@ -386,7 +394,7 @@ def red_light_warnings(
     clear_until: dict[int, float] = {}
     warned: dict[int, list[int]] = {}
     for st in states:
-        risk = assess(st, modes.get(st.vehicle_id, ()), params)
+        risk = assess(st, modes.get(st.vehicle_id, ()), params, intentions.get(st.vehicle_id))
         if risk is None or risk.probability < config.threshold:
             continue
         warnings.append(

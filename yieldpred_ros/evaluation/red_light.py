@@ -50,6 +50,7 @@ from yieldpred_ros.core.episodes import (
     red_light_summary,
 )
 from yieldpred_ros.core.errors import ConfigError
+from yieldpred_ros.core.modes import intention_modes, pass_probability
 from yieldpred_ros.core.progress import progress_bar
 from yieldpred_ros.core.red_light import (
     DEFAULT_WARNING_THRESHOLD,
@@ -168,7 +169,9 @@ def stage_rows(
                 continue
             pt = next((m for m in modes.get(st.vehicle_id, ()) if m.mode == Intention.PASS), None)
             t_p, v_p = path_crossing(pt) if pt is not None else (math.nan, math.nan)
-            out.append(StageRow(st, float(pt.probability) if pt is not None else 0.0, t_p, v_p))
+            # the intention's P(pass), as the node's warnings use it (core.red_light.assess)
+            p_pass = pass_probability(intention_modes(st, intentions.get(st.vehicle_id))) if pt else 0.0
+            out.append(StageRow(st, p_pass, t_p, v_p))
     return out
 
 

@@ -197,13 +197,16 @@ def run_chain(
     keep_intentions: bool = False,
     side_intention: Any | None = None,
     uncertainty: Any | None = None,
+    stopping: Any | None = None,
 ) -> ChainRun:
     """Drive the offline pipeline over ``frames`` and keep what scoring needs (``uncertainty``:
-    an ``UncertaintyModel`` giving every point its covariance, as the node publishes)."""
+    an ``UncertaintyModel`` giving every point its covariance, as the node publishes;
+    ``stopping``: the ``RedLightParams`` whose stopping term corrects the mode probabilities, as
+    the node does with its red-light model; ``workflow.load_stopping``)."""
     from yieldpred_ros.pipeline import OfflinePipeline
 
     predictor = TrajectoryPredictor(
-        weights, imap, offline_predictor_config(predictor_config), uncertainty=uncertainty
+        weights, imap, offline_predictor_config(predictor_config), uncertainty=uncertainty, stopping=stopping
     )
     pipe = OfflinePipeline(imap, intention_model, predictor)
     run = ChainRun()

@@ -257,11 +257,12 @@ class TrajectoryNode(YieldpredNode):
             from yieldpred_ros.core.trajectory.pool import PredictorPool
 
             self._predictor = PredictorPool(
-                self._weights, imap, config, uncertainty=self._uncertainty, workers=workers
-            )
+                self._weights, imap, config, uncertainty=self._uncertainty, stopping=self._red_light,
+                workers=workers,
+            )  # fmt: skip
         else:
             self._predictor = api.TrajectoryPredictor(
-                self._weights, imap, config, uncertainty=self._uncertainty
+                self._weights, imap, config, uncertainty=self._uncertainty, stopping=self._red_light
             )
         self._diag.gauge("predictor processes", workers)
         self._diag.condition("map", diag.OK)
@@ -382,7 +383,7 @@ class TrajectoryNode(YieldpredNode):
             self._objects_pub.publish(
                 awc.predicted_objects_to_cdr(now_s, states, predictions, frame_id, self.get_namespace())
             )
-        self._publish_warnings(now_s, states, predictions, frame_id)
+        self._publish_warnings(now_s, states, predictions, by_vehicle, frame_id)
         if self._marker_pub.get_subscription_count() > 0:
             shown = conversions.marker_keys(predictions)
             self._marker_pub.publish(
@@ -405,7 +406,12 @@ class TrajectoryNode(YieldpredNode):
             self._diag.issue("lambda update failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
 
     def _publish_warnings(
-        self, now_s: float, states: Sequence[Any], predictions: Sequence[Any], frame_id: str
+        self,
+        now_s: float,
+        states: Sequence[Any],
+        predictions: Sequence[Any],
+        intentions: Mapping[int, Any],
+        frame_id: str,
     ) -> None:
         """Red-light-running warnings and the all-red advice of this cycle (every cycle, so an
         empty array says "nobody is warned")."""
@@ -417,7 +423,7 @@ class TrajectoryNode(YieldpredNode):
             float(v["all_red_clearance_m"]),
             float(v["all_red_max_extension_s"]),
         )
-        warnings, advice = red_light_warnings(states, predictions, self._red_light, config, now_s)
+        warnings, advice = red_light_warnings(states, predictions, intentions, self._red_light, config, now_s)
         self._warnings_pub.publish(
             conversions.red_light_warnings_to_msg(now_s, warnings, advice, self._types, frame_id)
         )

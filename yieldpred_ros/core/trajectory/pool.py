@@ -45,6 +45,7 @@ import numpy as np
 
 from yieldpred_ros.core.errors import ConfigError
 from yieldpred_ros.core.geometry import IntersectionMap
+from yieldpred_ros.core.red_light import RedLightParams
 from yieldpred_ros.core.trajectory.predictor import (
     PredictorConfig,
     PredictorStats,
@@ -82,6 +83,7 @@ class PoolSpec:
     map: IntersectionMap
     config: PredictorConfig
     uncertainty: UncertaintyModel | None
+    stopping: RedLightParams | None = None
 
 
 # -- the worker process ---------------------------------------------------------------------------
@@ -119,7 +121,7 @@ def worker_main(fd: int) -> None:
     conn = Connection(fd)
     try:
         spec: PoolSpec = conn.recv()
-        pred = TrajectoryPredictor(spec.weights, spec.map, spec.config, spec.uncertainty)
+        pred = TrajectoryPredictor(spec.weights, spec.map, spec.config, spec.uncertainty, spec.stopping)
         conn.send(("ready", os.getpid()))
         while True:
             want_reply, ops = conn.recv()
@@ -198,6 +200,7 @@ class PredictorPool:
         map: IntersectionMap,
         config: PredictorConfig | None = None,
         uncertainty: UncertaintyModel | None = None,
+        stopping: RedLightParams | None = None,
         *,
         workers: int = 2,
         reply_timeout_s: float = 10.0,
@@ -208,8 +211,8 @@ class PredictorPool:
             )
         self.config = config or PredictorConfig()
         self.map = map
-        self._spec = PoolSpec(weights, map, self.config, uncertainty)
-        self.local = TrajectoryPredictor(weights, map, self.config, uncertainty)
+        self._spec = PoolSpec(weights, map, self.config, uncertainty, stopping)
+        self.local = TrajectoryPredictor(weights, map, self.config, uncertainty, stopping)
         self.reply_timeout_s = reply_timeout_s
         self._remotes: list[_Remote] = [_Remote(self._spec) for _ in range(workers - 1)]
         self._lane_worker: dict[LaneKey, int] = {}

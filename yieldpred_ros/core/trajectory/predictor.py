@@ -1,16 +1,12 @@
 """Online trajectory prediction for every vehicle on every approach (paper IV-C).
 
-What is published per vehicle (``PredictedTrajectory`` per mode):
-
-* past the stop bar, or on green: PASS only, probability 1 (rule);
-* yellow: PASS and STOP with the intention's probabilities (rule P=1/0 without one: it can
-  reach the bar within the remaining yellow at its current speed -> PASS);
-* red, upstream of the bar: STOP with the intention's P(stop) (1 without one), plus PASS only
-  if the intention gives it a non-zero probability (red runners);
-* no usable signal state (SPaT missing, stale or UNAVAILABLE), upstream of the bar: PASS and
-  STOP with probability 0.5 each (nothing says which; never PASS p = 1), every status starting
-  "no signal state"; a vehicle standing with no leader, or behind a standing leader, is held
-  where it is (in both modes) until its leader moves.
+What is published per vehicle (``PredictedTrajectory`` per mode): the modes and probabilities
+of ``core.modes`` -- PASS only past the bar or on green; on yellow and red the
+intention's PASS/STOP, with the share of STOP that cannot or does not stop before the bar moved
+to PASS when the red-light model's stopping term is given (``stopping``); without a usable
+signal state PASS and STOP at 0.5 each, every status starting "no signal state", a vehicle
+standing with no leader, or behind a standing leader, held where it is (in both modes) until
+its leader moves.
 
 Vehicles are predicted front to back per lane; a follower's car-following term uses the
 leader's prediction in its most likely mode (constant-speed extrapolation beyond its end, or
@@ -30,6 +26,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from yieldpred_ros.core.geometry import Approach, IntersectionMap
+from yieldpred_ros.core.modes import Modes, intention_modes, with_cannot_stop
+from yieldpred_ros.core.red_light import RedLightParams, applicable, p_no_stop
 from yieldpred_ros.core.trajectory.baseline import constant_velocity
 from yieldpred_ros.core.trajectory.condensed import single_threaded_blas
 from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
@@ -48,7 +46,6 @@ from yieldpred_ros.core.types import (
     FloatArray,
     Intention,
     IntentionEstimate,
-    IntentionSource,
     PredictedTrajectory,
 )
 
@@ -86,6 +83,10 @@ class PredictorConfig:
     simulator's ngsim noise profile, whose accelerations are the noisiest."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
+    cannot_stop_passes: bool = True
+    """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
+    share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
+    (``core.modes``); False: the intention's probabilities as they are (the paper)."""
     reference_speed: str = "weights"
     """The PASS mode's target speed (``core.trajectory.reference``): "weights" (what the weights
     were learned with, ``TrajectoryWeights.reference``), or "limit" / "observed" to override
@@ -192,10 +193,14 @@ class TrajectoryPredictor:
         map: IntersectionMap,
         config: PredictorConfig | None = None,
         uncertainty: UncertaintyModel | None = None,
+        stopping: RedLightParams | None = None,
     ):
         self.weights = weights
         self.uncertainty = uncertainty
         """Per-point position covariances of every prediction (None: published without)."""
+        self.stopping = stopping
+        """The red-light model whose stopping term corrects the mode probabilities (None: the
+        intention's as they are; ``PredictorConfig.cannot_stop_passes``)."""
         self.map = map
         self.config = cfg = config or PredictorConfig()
         self.optimizer = TrajectoryOptimizer(cfg.optimizer)
@@ -305,23 +310,13 @@ class TrajectoryPredictor:
         return out
 
     # -- modes -------------------------------------------------------------------------------
-    @staticmethod
-    def modes_for(state: ApproachState, est: IntentionEstimate | None) -> list[tuple[Intention, float]]:
-        """Modes to publish and their probabilities (see module docstring)."""
-        learned = est is not None and est.source != IntentionSource.NONE and math.isfinite(est.p_pass)
-        if state.distance_to_stop_bar_m <= 0.0 or state.phase.is_green:
-            return [(Intention.PASS, 1.0)]
-        if state.phase.is_yellow:
-            if learned and est is not None:
-                return [(Intention.PASS, est.p_pass), (Intention.STOP, est.p_stop)]
-            rem = state.yellow_remaining_s if math.isfinite(state.yellow_remaining_s) else 0.0
-            p = 1.0 if state.speed_mps * rem >= state.distance_to_stop_bar_m else 0.0
-            return [(Intention.PASS, p), (Intention.STOP, 1.0 - p)]
-        if state.phase.is_red:
-            if learned and est is not None and est.p_pass > 0.0:
-                return [(Intention.PASS, est.p_pass), (Intention.STOP, est.p_stop)]
-            return [(Intention.STOP, 1.0 if not learned or est is None else est.p_stop)]
-        return [(Intention.PASS, 0.5), (Intention.STOP, 0.5)]
+    def modes_for(self, state: ApproachState, est: IntentionEstimate | None) -> Modes:
+        """Modes to publish and their probabilities (``core.modes``)."""
+        modes = intention_modes(state, est)
+        params = self.stopping
+        if params is None or not self.config.cannot_stop_passes or not applicable(state, params):
+            return modes
+        return with_cannot_stop(modes, p_no_stop(state, params))
 
     @staticmethod
     def signal_known(state: ApproachState) -> bool:
