@@ -20,23 +20,23 @@ T = np.round(np.arange(0.0, 6.01, 0.1), 6)
 
 def test_traj_reference_is_the_highest_recent_speed_of_a_steady_driver() -> None:
     v = np.where(T < 1.5, 12.0, 11.0)  # slowed by 1 m/s at 1.5 s, steady since
-    assert reference_speed(T, v, 5.0, 15.0, 17.25, CFG) == pytest.approx(12.0)
+    assert reference_speed(T, v, 5.0, 17.25, CFG) == pytest.approx(12.0)
     # the window is 4 s: at 6 s the 12 m/s stretch has left it
-    assert reference_speed(T, v, 6.0, 15.0, 17.25, CFG) == pytest.approx(11.0)
+    assert reference_speed(T, v, 6.0, 17.25, CFG) == pytest.approx(11.0)
 
 
 def test_traj_reference_is_the_limit_while_getting_up_to_speed_or_without_history() -> None:
     v = 2.0 + 1.5 * T  # a queue discharging at 1.5 m/s^2
     assert speed_trend(T, v, 6.0, 1.0) == pytest.approx(1.5)
-    assert math.isnan(reference_speed(T, v, 6.0, 15.0, 17.25, CFG))
-    assert math.isnan(reference_speed(T[:2], v[:2], 0.1, 15.0, 17.25, CFG))  # two points only
-    assert math.isnan(reference_speed(T, np.full_like(T, 12.0), 6.0, 15.0, 17.25, LIMIT))
+    assert math.isnan(reference_speed(T, v, 6.0, 17.25, CFG))
+    assert math.isnan(reference_speed(T[:2], v[:2], 0.1, 17.25, CFG))  # two points only
+    assert math.isnan(reference_speed(T, np.full_like(T, 12.0), 6.0, 17.25, LIMIT))
 
 
 def test_traj_reference_ignores_rows_after_now_and_is_capped() -> None:
     v = np.where(T <= 3.0, 10.0, 14.0)  # speeds up after 3 s
-    assert reference_speed(T, v, 3.0, 15.0, 17.25, CFG) == pytest.approx(10.0)
-    assert reference_speed(T, np.full_like(T, 20.0), 6.0, 15.0, 17.25, CFG) == pytest.approx(17.25)
+    assert reference_speed(T, v, 3.0, 17.25, CFG) == pytest.approx(10.0)
+    assert reference_speed(T, np.full_like(T, 20.0), 6.0, 17.25, CFG) == pytest.approx(17.25)
 
 
 def test_traj_demo_reference_sees_the_track_up_to_its_start_only() -> None:

@@ -293,7 +293,7 @@ def demo_reference(t: FloatArray, v: FloatArray, r: int, v_lim: float, cfg: IrlC
     """The PASS target speed of a demonstration starting at row ``r`` of a track (its rows up to
     ``r`` only, as the predictor sees a vehicle's history)."""
     ceiling = cfg.optimizer.speed_ceiling_factor * v_lim
-    return reference_speed(t[: r + 1], v[: r + 1], float(t[r]), v_lim, ceiling, cfg.reference)
+    return reference_speed(t[: r + 1], v[: r + 1], float(t[r]), ceiling, cfg.reference)
 
 
 def _with_weights(p: ProblemInput, w: FloatArray) -> ProblemInput:

@@ -583,7 +583,7 @@ class TrajectoryPredictor:
             return math.nan
         t, v = self._history_arrays(st.vehicle_id)
         ceiling = self.config.optimizer.speed_ceiling_factor * v_lim
-        return reference_speed(t, v, st.stamp_s if at_s is None else at_s, v_lim, ceiling, ref)
+        return reference_speed(t, v, st.stamp_s if at_s is None else at_s, ceiling, ref)
 
     def _initial_accel(self, st: ApproachState) -> float:
         """The optimiser's initial acceleration (``PredictorConfig.initial_accel``)."""

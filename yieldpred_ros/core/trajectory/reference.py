@@ -82,7 +82,7 @@ def speed_trend(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> 
 
 
 def reference_speed(
-    t: FloatArray, v: FloatArray, now_s: float, v_lim: float, ceiling: float, cfg: ReferenceSpeedConfig
+    t: FloatArray, v: FloatArray, now_s: float, ceiling: float, cfg: ReferenceSpeedConfig
 ) -> float:
     """The target speed at ``now_s`` from the speeds ``v`` observed at times ``t`` (up to and
     including ``now_s``; later rows are ignored), or NaN for "the limit" (``kind`` "limit", too
