@@ -438,7 +438,6 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
     encs = [p.encounters for p in preps]
     # timing: actual crossing against the PASS path's, where the pass hypothesis dominates
     resid, ahead = [], []
-    offset = 0
     for p in preps:
         for r, u in zip(p.rows, p.unit, strict=True):
             if u is None or r.p_pass < 0.5 or not math.isfinite(r.pass_crossing_s):
@@ -447,7 +446,6 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
             if math.isfinite(actual):
                 resid.append(actual - r.pass_crossing_s)
                 ahead.append(r.pass_crossing_s - r.state.stamp_s)
-        offset += len(p.encounters)
     info: dict[str, Any] = {"n_timing_samples": len(resid)}
     bias, sd0, sd1 = base.timing_bias_s, base.timing_sd0_s, base.timing_sd1
     if len(resid) >= 20:
