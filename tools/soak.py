@@ -23,7 +23,6 @@ import argparse
 import contextlib
 import json
 import os
-import struct
 import subprocess
 import sys
 import time
@@ -194,40 +193,6 @@ def _bag_scene(path: Path):  # type: ignore[no-untyped-def]
     return replay.map, spat, traffic
 
 
-def _stamp_of(data: bytes) -> float:
-    """header.stamp of a serialised message that starts with a std_msgs/Header [s]."""
-    sec, nanosec = struct.unpack_from("<iI", data, 4)
-    return float(sec) + nanosec * 1e-9
-
-
-def _count_trajectories(data: bytes) -> tuple[int, int]:
-    """(trajectories, fallbacks) of a serialised PredictedTrajectoryArray, walking its CDR
-    (the layout of msg_defs/msg/PredictedTrajectory.msg; padding counted from byte 4)."""
-    buf = memoryview(data)[4:]
-
-    def align(pos: int, size: int) -> int:
-        return (pos + size - 1) // size * size
-
-    pos = 8  # stamp
-    (n_frame,) = struct.unpack_from("<I", buf, pos)
-    pos = align(pos + 4 + n_frame, 4)
-    (n,) = struct.unpack_from("<I", buf, pos)
-    pos += 4
-    fallbacks = 0
-    for _ in range(n):
-        pos = align(pos, 4) + 4 + 1  # vehicle_id, mode
-        pos = align(pos, 8) + 24  # probability, driver_lambda, time_step
-        fallbacks += buf[pos] != 0
-        pos = align(pos + 1, 4)
-        (n_status,) = struct.unpack_from("<I", buf, pos)
-        pos = align(pos + 4 + n_status, 4)
-        (n_points,) = struct.unpack_from("<I", buf, pos)
-        pos += 4
-        if n_points:
-            pos = align(pos, 8) + 80 * n_points
-    return n, fallbacks
-
-
 _PHASES = ("traj_loop_ms", "traj_lambda_ms", "traj_uncertainty_ms", "traj_pool_wait_ms", "traj_publish_ms")
 
 
@@ -281,17 +246,17 @@ def soak(
     # also publishes the 10 Hz input, and deserialising a 340-trajectory array into rclpy
     # objects (~40 ms) would delay its own publishing and the intention callbacks it times.
     def on_intentions(data: bytes) -> None:
-        key = round(_stamp_of(data) * 1e3)
+        key = round(conversions.header_stamp_from_cdr(data) * 1e3)
         if key in sent:
             minute["int"].append(time.perf_counter() - sent.pop(key))
 
     def on_trajectories(data: bytes) -> None:
         arrived = time.perf_counter()
-        key = round(_stamp_of(data) * 1e3)
+        key = round(conversions.header_stamp_from_cdr(data) * 1e3)
         sent_at = sent_traj.pop(key, None)
         if sent_at is not None:
             minute["traj"].append(arrived - sent_at)
-        n, n_fallback = _count_trajectories(data)
+        n, n_fallback = conversions.trajectory_counts_from_cdr(data)
         counts["trajectories"] += n
         counts["fallbacks"] += n_fallback
 

@@ -130,6 +130,21 @@ class Reader:
     def uint32(self) -> int:
         return int(self._take("<I", 4)[0])
 
+    def uint8(self) -> int:
+        return int(self._take("<B", 1)[0])
+
+    def bool(self) -> bool:
+        return bool(self._take("<?", 1)[0])
+
+    def skip(self, count: int, size: int) -> None:
+        """Step over ``count`` primitives of ``size`` bytes (aligned to it when there are any)."""
+        if count <= 0:
+            return
+        self._pos = _align(self._pos, size)
+        if self._pos + count * size > len(self._buf):
+            raise ValueError(f"CDR sequence of {count} elements does not fit the message")
+        self._pos += count * size
+
     def int32(self) -> int:
         return int(self._take("<i", 4)[0])
 

@@ -229,6 +229,12 @@ def test_trajectories_cdr(frame_id: str, k: int | None) -> None:
     name = TYPES.PredictedTrajectoryArray.__msgtype__
     ref = STORE.serialize_cdr(conv.trajectories_to_msg(STAMP, preds, TYPES, frame_id), name)
     assert conv.trajectories_to_cdr(STAMP, preds, frame_id) == bytes(ref)
+    # the probe's reader (tools/soak.py) steps through the same bytes, padding and all
+    assert conv.trajectory_counts_from_cdr(bytes(ref)) == (len(preds), sum(p.fallback for p in preds))
+    assert conv.header_stamp_from_cdr(bytes(ref)) == pytest.approx(STAMP, abs=1e-6)
+    if preds:
+        with pytest.raises(ValueError, match=r"does not fit|truncated"):
+            conv.trajectory_counts_from_cdr(bytes(ref)[:-8])
 
 
 def test_rclpy_reads_the_trajectory_bytes() -> None:

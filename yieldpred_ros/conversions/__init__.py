@@ -15,10 +15,12 @@ from yieldpred_ros.conversions.cdr_layouts import (
     approach_states_columns_from_cdr,
     approach_states_to_cdr,
     header_frame_id_from_cdr,
+    header_stamp_from_cdr,
     intentions_to_cdr,
     state_columns,
     tracked_frame_from_cdr,
     trajectories_to_cdr,
+    trajectory_counts_from_cdr,
 )
 from yieldpred_ros.conversions.markers import (
     ELLIPSE_EVERY_S,
@@ -62,6 +64,7 @@ __all__ = [
     "approach_states_to_cdr",
     "approach_states_to_msg",
     "header_frame_id_from_cdr",
+    "header_stamp_from_cdr",
     "header_to_msg",
     "intentions_from_msg",
     "intentions_to_cdr",
@@ -83,6 +86,7 @@ __all__ = [
     "trajectories_from_msg",
     "trajectories_to_cdr",
     "trajectories_to_msg",
+    "trajectory_counts_from_cdr",
     "trajectory_markers_to_msg",
     "typestore_namespace",
 ]

@@ -103,6 +103,11 @@ def header_frame_id_from_cdr(data: bytes) -> str:
     return _read_header(cdr.Reader(data))[1]
 
 
+def header_stamp_from_cdr(data: bytes) -> float:
+    """``header.stamp`` [s] of a serialised message that starts with a std_msgs/Header."""
+    return _read_header(cdr.Reader(data))[0]
+
+
 def tracked_frame_from_cdr(data: bytes) -> TrackedObjectFrame:
     """``tracked_frame_from_msg`` of a serialised TrackedObjectArray (ValueError if malformed)."""
     r = cdr.Reader(data)
@@ -294,15 +299,36 @@ def _point_block(p: PredictedTrajectory) -> bytes:
     return np.ascontiguousarray(np.column_stack(cols), dtype="<f8").tobytes()
 
 
+def trajectory_counts_from_cdr(data: bytes) -> tuple[int, int]:
+    """(trajectories, fallbacks) of a serialised PredictedTrajectoryArray, stepping over the
+    points unread (what a latency probe needs without building ~340 trajectories' objects)."""
+    _check_point_layout()
+    r = cdr.Reader(data)
+    _read_header(r)
+    n, fallbacks = r.uint32(), 0
+    for _ in range(n):
+        r.uint32()  # vehicle_id
+        r.uint8()  # mode
+        r.skip(3, 8)  # probability, driver_lambda, time_step
+        fallbacks += r.bool()
+        r.string()  # status
+        r.skip(r.uint32() * len(TRAJECTORY_POINT_FIELDS), 8)
+    return n, fallbacks
+
+
+def _check_point_layout() -> None:
+    if any(code != "<f8" for _, code in TRAJECTORY_POINT_FIELDS) or tuple(
+        name for name, _ in TRAJECTORY_POINT_FIELDS
+    ) != tuple(_POINT_COLUMNS):
+        raise ValueError("TrajectoryPoint.msg changed: update _POINT_COLUMNS in conversions.cdr_layouts")
+
+
 def trajectories_to_cdr(
     stamp_s: float, predictions: Sequence[PredictedTrajectory], frame_id: str = "map"
 ) -> bytes:
     """``trajectories_to_msg(stamp_s, predictions, ...)`` serialised, without building one rclpy
     object per point (~40 ms of the trajectory node's cycle at 200 vehicles)."""
-    if any(code != "<f8" for _, code in TRAJECTORY_POINT_FIELDS) or tuple(
-        name for name, _ in TRAJECTORY_POINT_FIELDS
-    ) != tuple(_POINT_COLUMNS):
-        raise ValueError("TrajectoryPoint.msg changed: update _POINT_COLUMNS in conversions.cdr_layouts")
+    _check_point_layout()
     w = cdr.Writer()
     _write_header(w, stamp_s, frame_id)
     w.uint32(len(predictions))
