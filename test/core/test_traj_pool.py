@@ -106,5 +106,9 @@ def test_dead_worker_gives_flagged_fallbacks_then_recovers() -> None:
                 out = pool.predict(frames[k], {}, frames[k][0].stamp_s)
         assert not any(p.fallback for p in out)
         assert len(set(pool._lane_worker.values())) == 2
+        # a cycle's own budget reaches every worker: none left, every vehicle flagged
+        k = 200
+        out = pool.predict(frames[k], {}, frames[k][0].stamp_s, budget_s=0.0)
+        assert out and all(p.fallback and "budget" in p.status for p in out)
     finally:
         pool.close()

@@ -100,6 +100,16 @@ def test_traj_budget_exhausted_gives_flagged_cv(scene: SyntheticScene) -> None:
     )
 
 
+def test_traj_a_cycles_own_budget_can_only_lower_the_configured_one(scene: SyntheticScene) -> None:
+    states = _states(scene, 20.0)
+    roomy = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(cycle_budget_s=10.0))
+    out = roomy.predict(states, {}, 20.0, budget_s=0.0)  # the live node's lowered budget
+    assert out and all(tj.fallback and "budget" in tj.status for tj in out)
+    assert not any(tj.fallback for tj in roomy.predict(states, {}, 20.5, budget_s=10.0))
+    tight = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(cycle_budget_s=0.0))
+    assert all(tj.fallback for tj in tight.predict(states, {}, 20.0, budget_s=10.0))  # capped
+
+
 def test_traj_leader_prediction_shorter_than_horizon_is_extended() -> None:
     s = np.array([1.0, 2.0, 3.0])
     out = extend_to_horizon(s, 10.0, 6, 0.1)

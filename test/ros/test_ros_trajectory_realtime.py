@@ -70,6 +70,11 @@ def test_stale_slots_are_skipped_and_fresh_ones_predicted(spawn) -> None:
             send(0.0)
         vals = lib.diagnostic_values(diag_box, f"{ns}/trajectory")
         assert vals and vals[-1].get("predictor builds") == "1", vals[-1:]
+        # each cycle's loop budget leaves room for what the cycle does after it: below the period
+        # (0.5 s) by at least the 30 ms margin, never above cycle_budget_s (0.45 s), never below 0.1 s
+        key = "loop budget last cycle [ms]"
+        budgets = [float(v[key]) for v in vals if key in v]
+        assert budgets and all(100.0 <= b <= 450.0 for b in budgets), budgets[-5:]
 
     run.popen.send_signal(signal.SIGTERM)
     code = run.wait(timeout=20)

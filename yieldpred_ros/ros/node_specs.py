@@ -157,8 +157,10 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
     ParamSpec(
         "cycle_budget_s",
         0.45,
-        "wall time one prediction cycle may take, per worker [s]: vehicles not reached get a flagged "
-        "constant-velocity prediction, and lambda updates wait; must be below period_s",
+        "wall time one prediction cycle's vehicle loop may take, per worker [s]: vehicles not reached "
+        "get a flagged constant-velocity prediction, and lambda updates wait; must be below period_s. "
+        "The node lowers it per cycle to period_s less 30 ms and the worst of its last 20 cycles' "
+        "time outside the loop (publishing, merging), so that a whole cycle fits its period",
         0.05,
         10.0,
     ),

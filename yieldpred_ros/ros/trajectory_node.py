@@ -20,7 +20,7 @@ import math
 import os
 import sys
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,13 @@ from yieldpred_ros.ros.perception_node import load_map_file
 NODE_NAME = node_specs.TRAJECTORY_NODE
 SPECS = node_specs.TRAJECTORY_SPECS
 _BUFFER = 64  # stamps of states/intentions kept while waiting for their partner
+_OVERHEAD_CYCLES = 20
+"""Cycles over which the node's own time around the vehicle loop (merging, covariances,
+publishing, warnings, markers) is taken at its worst, to size the next loop's budget."""
+_DEADLINE_MARGIN_S = 0.03
+"""What is left of ``period_s`` at the end of a cycle that used its whole budget [s]."""
+_MIN_LOOP_BUDGET_S = 0.1
+"""The loop budget never goes below this, however slow publishing was [s]."""
 
 
 def autoware_types() -> Any:
@@ -190,6 +197,10 @@ class TrajectoryNode(YieldpredNode):
         self._states: OrderedDict[int, list[Any]] = OrderedDict()
         self._intentions: OrderedDict[int, list[Any]] = OrderedDict()
         self._last_prediction_key: int | None = None
+        # the time a cycle spends outside its vehicle loop, last cycles: a cycle's loop gets the
+        # period minus the worst of it, so a whole cycle fits its period and the node never
+        # works through a backlog (issue 13); cycle_budget_s stays the upper bound
+        self._overheads: deque[float] = deque(maxlen=_OVERHEAD_CYCLES)
         self._last_states_s = -math.inf
         if values["map_file"]:
             self._set_map(load_map_file(str(values["map_file"])))
@@ -366,9 +377,10 @@ class TrajectoryNode(YieldpredNode):
                 count=left_out,
             )
         by_vehicle = {e.vehicle_id: e for e in self._intentions[key]}
+        budget = self._loop_budget(float(self._params.values["period_s"]))
         t0 = time.perf_counter()
         try:
-            predictions = self._predictor.predict(states, by_vehicle, now_s)
+            predictions = self._predictor.predict(states, by_vehicle, now_s, budget)
             self._predictor.expire(now_s)
         except Exception as exc:  # a solver bug must not kill the node; say so and go on
             self._diag.issue("prediction failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
@@ -398,12 +410,27 @@ class TrajectoryNode(YieldpredNode):
             )
             self._shown_markers = shown
         self._diag.cycle("trajectory", elapsed)
-        self._diag.gauge("publishing last cycle [ms]", round((time.perf_counter() - t_pub) * 1e3, 1))
+        publish_s = time.perf_counter() - t_pub
+        self._diag.gauge("publishing last cycle [ms]", round(publish_s * 1e3, 1))
+        loop_ms = float(getattr(self._predictor.last_stats, "loop_ms", math.nan))
+        loop_s = loop_ms * 1e-3 if math.isfinite(loop_ms) else elapsed
+        self._overheads.append(max(elapsed - loop_s, 0.0) + publish_s)
+        if budget is not None:
+            self._diag.gauge("loop budget last cycle [ms]", round(budget * 1e3, 1))
         self._report(predictions)
         try:  # the lambda updates: they only change the next cycle, so they come after publishing
             self._predictor.finish_cycle()
         except Exception as exc:
             self._diag.issue("lambda update failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
+
+    def _loop_budget(self, period_s: float) -> float | None:
+        """This cycle's loop budget: the period, less a margin and the worst time of the last
+        cycles outside their loops, never below ``_MIN_LOOP_BUDGET_S``, never above
+        ``cycle_budget_s``. None before the first cycle (``cycle_budget_s`` alone)."""
+        if not self._overheads:
+            return None
+        room = max(period_s - _DEADLINE_MARGIN_S - max(self._overheads), _MIN_LOOP_BUDGET_S)
+        return min(room, float(self._params.values["cycle_budget_s"]))
 
     def _publish_warnings(
         self,

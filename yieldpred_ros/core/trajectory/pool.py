@@ -104,7 +104,7 @@ def _run_ops(pred: TrajectoryPredictor, ops: Sequence[tuple[Any, ...]]) -> list[
         elif kind == "take":
             out.append(pred.take_vehicles(op[1]))
         elif kind == "predict":
-            trajs = pred.predict(op[1], op[2], op[3])
+            trajs = pred.predict(op[1], op[2], op[3], op[4])
             out.append((trajs, pred.last_stats, pred.last_solve_ms))
         else:
             raise ValueError(f"unknown pool operation {kind!r}")
@@ -277,7 +277,11 @@ class PredictorPool:
         self._remotes = []
 
     def predict(
-        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
+        self,
+        states: Sequence[ApproachState],
+        intentions: Mapping[int, IntentionEstimate],
+        now_s: float,
+        budget_s: float | None = None,
     ) -> list[PredictedTrajectory]:
         t0 = time.perf_counter()
         self.last_problem = None
@@ -294,11 +298,11 @@ class PredictorPool:
                     s.vehicle_id: intentions[s.vehicle_id] for s in parts[i] if s.vehicle_id in intentions
                 }
                 try:
-                    r.send([*self._flush(r), ("predict", parts[i], mine, now_s)])
+                    r.send([*self._flush(r), ("predict", parts[i], mine, now_s, budget_s)])
                     asked[i] = None
                 except OSError as exc:
                     asked[i] = f"send failed ({type(exc).__name__})"
-        out = self.local.predict(parts[0], intentions, now_s) if parts[0] else []
+        out = self.local.predict(parts[0], intentions, now_s, budget_s) if parts[0] else []
         stats = [self.local.last_stats] if parts[0] else []
         solve_ms = [self.local.last_solve_ms] if parts[0] else []
         t_wait = time.perf_counter()

@@ -122,6 +122,8 @@ class _LambdaJob:
     now_s: float
     t_cycle: float
     """perf_counter at the cycle's start: the budgets count from there."""
+    budget_s: float
+    """The cycle budget of this ``predict`` call (``cycle_budget_s`` or the caller's lower one)."""
 
 
 @dataclass(frozen=True)
@@ -344,17 +346,28 @@ class TrajectoryPredictor:
 
     # -- prediction ---------------------------------------------------------------------------
     def predict(
-        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
+        self,
+        states: Sequence[ApproachState],
+        intentions: Mapping[int, IntentionEstimate],
+        now_s: float,
+        budget_s: float | None = None,
     ) -> list[PredictedTrajectory]:
-        """One cycle: every vehicle's modes, front to back per lane, then the lambda updates."""
+        """One cycle: every vehicle's modes, front to back per lane, then the lambda updates.
+        ``budget_s``: this cycle's budget when lower than ``cycle_budget_s`` (the live node leaves
+        room for what it does after the loop, so that a cycle fits its period)."""
         with single_threaded_blas():  # once per cycle, not once per solve
-            return self._predict(states, intentions, now_s)
+            return self._predict(states, intentions, now_s, budget_s)
 
     def _predict(
-        self, states: Sequence[ApproachState], intentions: Mapping[int, IntentionEstimate], now_s: float
+        self,
+        states: Sequence[ApproachState],
+        intentions: Mapping[int, IntentionEstimate],
+        now_s: float,
+        budget_s: float | None,
     ) -> list[PredictedTrajectory]:
         t_cycle = time.perf_counter()
         cfg, n, dt = self.config, self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
+        budget = cfg.cycle_budget_s if budget_s is None else max(0.0, min(budget_s, cfg.cycle_budget_s))
         lanes: dict[tuple[int, int, int, int], list[ApproachState]] = defaultdict(list)
         for s in states:
             lanes[(s.intersection_id, s.direction, s.movement, s.lane)].append(s)
@@ -374,7 +387,7 @@ class TrajectoryPredictor:
         for ap, st in order:
             est = intentions.get(st.vehicle_id)
             modes = self.modes_for(st, est)
-            over_budget = time.perf_counter() - t_cycle > cfg.cycle_budget_s
+            over_budget = time.perf_counter() - t_cycle > budget
             lead = self._leader_future(st, by_id, leaders, n, dt)
             red_end = red_end_time(st, cfg.queue)
             leader_state = by_id.get(st.leader_id) if st.has_leader else None
@@ -436,7 +449,8 @@ class TrajectoryPredictor:
         if self.uncertainty is not None:
             out = self.uncertainty.apply(out, by_id)
         t_unc = time.perf_counter()
-        self._lambda_job = _LambdaJob(order, intentions, now_s, t_cycle) if cfg.update_lambda else None
+        job = _LambdaJob(order, intentions, now_s, t_cycle, budget)
+        self._lambda_job = job if cfg.update_lambda else None
         if not cfg.lambda_after_publish:
             self.finish_cycle()
         n_lam, n_deferred, lam_ms = self._lambda_done
@@ -486,7 +500,7 @@ class TrajectoryPredictor:
             past_lambda_budget = (
                 not cfg.lambda_after_publish and spent > cfg.lambda_budget_s and k >= cfg.min_lambda_updates
             )
-            if spent > cfg.cycle_budget_s or past_lambda_budget:
+            if spent > job.budget_s or past_lambda_budget:
                 n_deferred = len(due) - k
                 break
             mode = max(self.modes_for(st, job.intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
