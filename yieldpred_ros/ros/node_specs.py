@@ -200,7 +200,7 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
     ParamSpec(
         "red_light_file",
         "",
-        "red-light risk parameters JSON; empty = red_light.json beside the models (prior if absent)",
+        "red-light risk parameters JSON; empty = red_light.json beside weights_file (prior if absent)",
         read_only=True,
     ),
     ParamSpec(

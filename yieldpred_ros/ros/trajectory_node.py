@@ -85,12 +85,13 @@ def load_weights(path: Path) -> Any:
         ) from exc
 
 
-def load_red_light(value: str, diagnostics: Any) -> Any:
+def load_red_light(value: str, weights_path: Path, diagnostics: Any) -> Any:
     """The red-light risk parameters: the file the parameter names (must exist), else the
-    models' red_light.json, else the documented prior (reported on /diagnostics)."""
+    red_light.json beside the trajectory weights (the same model directory, as ``yieldpred run
+    --models DIR`` and ``evaluate`` use it), else the documented prior (on /diagnostics)."""
     from yieldpred_ros.core.red_light import RED_LIGHT_FILE, RedLightParams
 
-    path = resolve_model_file(value, RED_LIGHT_FILE)
+    path = Path(value).expanduser() if value else weights_path.with_name(RED_LIGHT_FILE)
     if not path.is_file():
         if value:
             raise ModelFileError(
@@ -186,7 +187,7 @@ class TrajectoryNode(YieldpredNode):
         # per-point position covariances (issue 15 item 3); without a model, said once here
         self._uncertainty, why = load_uncertainty(str(values["uncertainty_file"]), self._weights_path)
         self._diag.gauge("position uncertainty", why)
-        self._red_light = load_red_light(str(values["red_light_file"]), self._diag)
+        self._red_light = load_red_light(str(values["red_light_file"]), self._weights_path, self._diag)
         # every model file is loaded (a broken one stops the start with one sentence) before
         # anything is logged
         if self._uncertainty is None:
