@@ -159,8 +159,8 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         0.45,
         "wall time one prediction cycle's vehicle loop may take, per worker [s]: vehicles not reached "
         "get a flagged constant-velocity prediction, and lambda updates wait; must be below period_s. "
-        "The node lowers it per cycle to period_s less 30 ms and the worst of its last 20 cycles' "
-        "time outside the loop (publishing, merging), so that a whole cycle fits its period",
+        "With fit_cycle_to_period the node lowers it per cycle to period_s less 30 ms and the worst "
+        "of its last 20 cycles' time outside the loop (publishing, merging), so a cycle fits its period",
         0.05,
         10.0,
     ),
@@ -172,6 +172,14 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         "/diagnostics); after publishing only cycle_budget_s bounds them",
         0.0,
         10.0,
+    ),
+    ParamSpec(
+        "fit_cycle_to_period",
+        True,
+        "give each cycle's vehicle loop only what the period leaves after the node's own work around "
+        "it (worst of the last 20 cycles): a cycle never overruns period_s and the node never works "
+        "through a backlog, at the price of more flagged fallbacks when the machine is short; "
+        "false = cycle_budget_s alone (every vehicle predicted, later)",
     ),
     ParamSpec(
         "lambda_after_publish",

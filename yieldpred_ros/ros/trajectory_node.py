@@ -45,7 +45,9 @@ SPECS = node_specs.TRAJECTORY_SPECS
 _BUFFER = 64  # stamps of states/intentions kept while waiting for their partner
 _OVERHEAD_CYCLES = 20
 """Cycles over which the node's own time around the vehicle loop (merging, covariances,
-publishing, warnings, markers) is taken at its worst, to size the next loop's budget."""
+publishing, warnings, markers) is taken at its worst, to size the next loop's budget
+(``fit_cycle_to_period``). Their median was tried: on the synthetic worst case cycles still
+overran the period (p99 1.25-1.64 s) and 4.4 % of the predictions were fallbacks."""
 _DEADLINE_MARGIN_S = 0.03
 """What is left of ``period_s`` at the end of a cycle that used its whole budget [s]."""
 _MIN_LOOP_BUDGET_S = 0.1
@@ -428,7 +430,7 @@ class TrajectoryNode(YieldpredNode):
         """This cycle's loop budget: the period, less a margin and the worst time of the last
         cycles outside their loops, never below ``_MIN_LOOP_BUDGET_S``, never above
         ``cycle_budget_s``. None before the first cycle (``cycle_budget_s`` alone)."""
-        if not self._overheads:
+        if not self._overheads or not bool(self._params.values["fit_cycle_to_period"]):
             return None
         room = max(period_s - _DEADLINE_MARGIN_S - max(self._overheads), _MIN_LOOP_BUDGET_S)
         return min(room, float(self._params.values["cycle_budget_s"]))
