@@ -50,7 +50,9 @@
     lambda_budget_s: 0.25     # with lambda_after_publish false: lambda updates start only this far into a cycle [s]
     cycle_budget_s: 0.45      # wall time a cycle may take per worker; vehicles not reached get flagged CV [s]
     lambda_after_publish: true  # lambda updates after the cycle is published (they change only the next one)
-    fit_cycle_to_period: true  # the loop gets what period_s leaves after publishing: never a backlog, more fallbacks when short
+    # fit_cycle_to_period (default false): true fits each loop to what period_s leaves after publishing
+    # (no backlog; more fallbacks, fewer lambda updates). Left out here so that `yieldpred run --ros-args
+    # -p fit_cycle_to_period:=true` can switch it: a node's entry in this file outranks a global -p.
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
     marker_line_width_m: 0.4

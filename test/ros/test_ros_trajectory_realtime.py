@@ -25,7 +25,8 @@ def test_stale_slots_are_skipped_and_fresh_ones_predicted(spawn) -> None:
 
     ns = "/rt"
     run = spawn("-m", "yieldpred_ros.cli", "run", "--namespace", ns, "--ros-args",
-                "-p", "max_slot_age_s:=1.0", "-p", "max_jump_s:=10.0")  # fmt: skip
+                "-p", "max_slot_age_s:=1.0", "-p", "max_jump_s:=10.0",
+                "-p", "fit_cycle_to_period:=true")  # fmt: skip
     with lib.Probe("realtime_probe", namespace=ns) as p:
         t = p.types
         out = p.collect(t.PredictedTrajectoryArray, topics.PREDICTED_TRAJECTORIES, qos.TRAJECTORIES_QOS)

@@ -175,11 +175,11 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
     ),
     ParamSpec(
         "fit_cycle_to_period",
-        True,
+        False,
         "give each cycle's vehicle loop only what the period leaves after the node's own work around "
-        "it (worst of the last 20 cycles): a cycle never overruns period_s and the node never works "
-        "through a backlog, at the price of more flagged fallbacks when the machine is short; "
-        "false = cycle_budget_s alone (every vehicle predicted, later)",
+        "it (worst of the last 20 cycles): a cycle does not overrun period_s and the node does not "
+        "work through a backlog, at the price of flagged fallbacks when the machine is short and of "
+        "fewer lambda updates; false (default) = cycle_budget_s alone",
     ),
     ParamSpec(
         "lambda_after_publish",
