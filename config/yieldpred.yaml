@@ -1,6 +1,7 @@
 # Parameters of the yieldpred nodes (ROS 2 parameter file). `/**` applies to every node under any
 # namespace; `/**/<node>` to one node under any namespace (so `yieldpred run --namespace /rsu1`
-# still picks these up). Ranges and descriptions: yieldpred_ros/ros/node_specs.py.
+# still picks these up). Ranges and descriptions: yieldpred_ros/ros/node_specs.py. In `yieldpred run`
+# a `--ros-args -p NAME:=VALUE` (and --models, --map) outranks this file.
 /**:
   ros__parameters:
     frame_id: map
@@ -50,9 +51,7 @@
     lambda_budget_s: 0.25     # with lambda_after_publish false: lambda updates start only this far into a cycle [s]
     cycle_budget_s: 0.45      # wall time a cycle may take per worker; vehicles not reached get flagged CV [s]
     lambda_after_publish: true  # lambda updates after the cycle is published (they change only the next one)
-    # fit_cycle_to_period (default false): true fits each loop to what period_s leaves after publishing
-    # (no backlog; more fallbacks, fewer lambda updates). Left out here so that `yieldpred run --ros-args
-    # -p fit_cycle_to_period:=true` can switch it: a node's entry in this file outranks a global -p.
+    fit_cycle_to_period: false  # true: each loop fits what period_s leaves after publishing (no backlog; more fallbacks)
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
     marker_line_width_m: 0.4

@@ -10,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -94,15 +95,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _param(name: str, value: object) -> Any:
-    from rclpy.parameter import Parameter
+def command_line_values(args: argparse.Namespace) -> tuple[list[str], dict[str, dict[str, Any]]]:
+    """What this command line sets, node by node: ``--models``, ``--map``, ``--use-sim-time``
+    and every ``-p`` after ``--ros-args`` (which wins); and the other ROS arguments."""
+    from yieldpred_ros.ros.node_specs import (
+        INTENTION_NODE,
+        PERCEPTION_NODE,
+        RECORDER_NODE,
+        SPECS_BY_NODE,
+        TRAJECTORY_NODE,
+    )
+    from yieldpred_ros.ros.params import lift_command_line_parameters
 
-    return Parameter(name, value=value)  # type: ignore[no-untyped-call]
+    specs = {**SPECS_BY_NODE, RECORDER_NODE: []}
+    values: dict[str, dict[str, Any]] = {node: {} for node in specs}
+    if args.models is not None:
+        values[INTENTION_NODE]["model_file"] = str(args.models / "intention.json")
+        values[TRAJECTORY_NODE]["weights_file"] = str(args.models / "trajectory.json")
+    if args.map is not None:
+        values[PERCEPTION_NODE]["map_file"] = str(args.map)
+        values[TRAJECTORY_NODE]["map_file"] = str(args.map)
+    if args.use_sim_time:
+        for node in SPECS_BY_NODE:  # not the recorder: its flush timer stays on wall time
+            values[node]["use_sim_time"] = True
+    rest, lifted = lift_command_line_parameters(args.ros_args, specs)
+    for node, given in lifted.items():
+        values[node].update(given)
+    return rest, {node: v for node, v in values.items() if v}
 
 
 def run(args: argparse.Namespace) -> int:
-    from yieldpred_ros.ros import topics
-    from yieldpred_ros.ros.runner import default_params_file, ros_args, spin_nodes
+    from yieldpred_ros.ros.params import write_overrides_file
+    from yieldpred_ros.ros.runner import default_params_file, ros_args
 
     if args.models is not None:
         from yieldpred_ros.workflow import verify_model_dir
@@ -111,48 +135,47 @@ def run(args: argparse.Namespace) -> int:
     params = args.params or default_params_file()
     if not Path(params).is_file():
         raise ConfigError(f"parameter file {params} does not exist (--params)")
-    common: list[Any] = []
-    if args.use_sim_time:
-        common.append(_param("use_sim_time", True))
-    map_over = [_param("map_file", str(args.map))] if args.map else []
+    rest, values = command_line_values(args)
+    with tempfile.TemporaryDirectory(prefix="yieldpred-run-") as tmp:
+        if values:
+            # ROS ranks a -p below a node's section of a params file (config/yieldpred.yaml
+            # has one for every node), and a constructor override would not reach the child
+            # process: one last params file, node by node, makes the command line win everywhere
+            overrides = str(Path(tmp) / "command_line.yaml")
+            write_overrides_file(overrides, values)
+            end = rest.index("--") if "--" in rest else len(rest)
+            rest = [*rest[:end], "--params-file", overrides, *rest[end:]]
+        return _run(args, params, ros_args(params, args.namespace, rest))
+
+
+def _run(args: argparse.Namespace, params: Path, ros: list[str]) -> int:
+    from yieldpred_ros.ros import topics
+    from yieldpred_ros.ros.runner import spin_nodes
+
     factories: list[Any] = []
     if "perception" in args.nodes:
         from yieldpred_ros.ros.perception_node import PerceptionInputNode
 
-        factories.append(functools.partial(PerceptionInputNode, parameter_overrides=common + map_over))
+        factories.append(PerceptionInputNode)
     if "intention" in args.nodes:
         from yieldpred_ros.ros.intention_node import IntentionNode
 
-        over = [_param("model_file", str(args.models / "intention.json"))] if args.models else []
-        factories.append(functools.partial(IntentionNode, parameter_overrides=common + over))
+        factories.append(IntentionNode)
     children: list[subprocess.Popen[bytes]] = []
     isolate = [] if args.one_process else args.isolate
     if "trajectory" in args.nodes and "trajectory" in isolate:
-        extra = ["-p", f"weights_file:={args.models / 'trajectory.json'}"] if args.models else []
-        extra += ["-p", f"map_file:={args.map}"] if args.map else []
-        extra += ["-p", "use_sim_time:=true"] if args.use_sim_time else []
         # coreutils' nice, not a preexec_fn: the niceness is in place before the node starts
         # its pool workers (they inherit it), and nothing runs between fork and exec
         nice = (
             ["nice", "-n", str(args.trajectory_nice)] if args.trajectory_nice and shutil.which("nice") else []
         )
         children.append(
-            subprocess.Popen(
-                [
-                    *nice,
-                    sys.executable,
-                    "-m",
-                    "yieldpred_ros.ros.trajectory_node",
-                    *ros_args(params, args.namespace, args.ros_args)[1:],
-                    *extra,
-                ],
-            )
+            subprocess.Popen([*nice, sys.executable, "-m", "yieldpred_ros.ros.trajectory_node", *ros[1:]])
         )
     elif "trajectory" in args.nodes:
         from yieldpred_ros.ros.trajectory_node import TrajectoryNode
 
-        over = [_param("weights_file", str(args.models / "trajectory.json"))] if args.models else []
-        factories.append(functools.partial(TrajectoryNode, parameter_overrides=common + over + map_over))
+        factories.append(TrajectoryNode)
     if args.record:
         from yieldpred_ros.ros.recorder import Recorder
 
@@ -165,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         return spin_nodes(
             factories,
-            ros_args(params, args.namespace, args.ros_args),
+            ros,
             on_started=started,
             duration_s=args.duration,
             executor_kind=args.executor,

@@ -15,6 +15,7 @@ from yieldpred_ros.ros.params import ParamSpec, common_specs
 PERCEPTION_NODE = "perception_input"
 INTENTION_NODE = "intention"
 TRAJECTORY_NODE = "trajectory"
+RECORDER_NODE = "yieldpred_recorder"  # declares no parameters of its own
 
 PERCEPTION_SPECS: list[ParamSpec] = [
     *common_specs(),

@@ -241,3 +241,73 @@ def check_params_file(path: str, node_names: Collection[str]) -> None:
 def params_files(args: Sequence[str]) -> list[str]:
     """The ``--params-file`` arguments of a ROS command line."""
     return [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
+
+
+def lift_command_line_parameters(
+    ros_args: Sequence[str], specs_by_node: Mapping[str, Sequence[ParamSpec]]
+) -> tuple[list[str], dict[str, dict[str, Any]]]:
+    """Split ``-p NAME:=VALUE`` (``--param``) out of ``ros_args`` into per-node values.
+
+    ROS gives a ``-p`` the rank of a ``/**`` key: a node's own section in a params file
+    outranks it. ``yieldpred run`` loads ``config/yieldpred.yaml``, whose node sections list
+    almost every parameter, so a user's ``-p period_s:=1.0`` would be silently ignored. The
+    values returned here are written, node by node, into one last params file
+    (:func:`write_overrides_file`), so a command-line value outranks every file. The value is
+    read as rcl reads it (YAML; a number where the parameter is a float, e.g. ``1e3``). A name
+    that no node declares (nor rclpy), or a value that is no scalar, stays a plain ``-p``, for
+    the node's own one-sentence error. Returns the other arguments, in order, and
+    ``{node: {name: value}}``.
+    """
+    rest: list[str] = []
+    lifted: dict[str, dict[str, Any]] = {}
+    i = 0
+    while i < len(ros_args):
+        arg = ros_args[i]
+        if arg == "--":  # the end of the ROS arguments
+            rest.extend(ros_args[i:])
+            break
+        if arg in ("-p", "--param") and i + 1 < len(ros_args) and ":=" in ros_args[i + 1]:
+            name, text = ros_args[i + 1].split(":=", 1)
+            values = {
+                node: _command_line_value(name, text, specs)
+                for node, specs in specs_by_node.items()
+                if name in _ROS_PARAMETERS or any(s.name == name for s in specs)
+            }
+            if values and all(v is not None for v in values.values()):
+                for node, value in values.items():
+                    lifted.setdefault(node, {})[name] = value
+                i += 2
+                continue
+        rest.append(arg)
+        i += 1
+    return rest, lifted
+
+
+def _command_line_value(name: str, text: str, specs: Sequence[ParamSpec]) -> Value | None:
+    """``text`` of ``-p name:=text`` as the parameter's value; None when it is no scalar."""
+    from yieldpred_ros.core.safe_load import SafeLoadError, load_yaml_text
+
+    if text == "":
+        return ""
+    try:
+        value = load_yaml_text(text, f"-p {name}")
+    except SafeLoadError:
+        return None
+    spec = next((s for s in specs if s.name == name), None)
+    if isinstance(value, str) and spec is not None and isinstance(spec.default, float):
+        try:
+            return float(text)
+        except ValueError:
+            return value
+    if isinstance(value, bool | int | float | str):
+        return value
+    return None
+
+
+def write_overrides_file(path: str, values: Mapping[str, Mapping[str, Any]]) -> None:
+    """A params file with one ``/**/<node>`` section per node of ``values``."""
+    import yaml
+
+    doc = {f"/**/{node}": {"ros__parameters": dict(params)} for node, params in values.items() if params}
+    with open(path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(doc, fh, sort_keys=True)

@@ -37,6 +37,7 @@ from rclpy.node import Node
 
 from yieldpred_ros.core.errors import ConfigError
 from yieldpred_ros.ros import qos, topics
+from yieldpred_ros.ros.node_specs import RECORDER_NODE
 
 PARTIAL_SUFFIX = ".partial"
 
@@ -79,7 +80,7 @@ class Recorder(Node):
         topic_names: Sequence[str],
         *,
         context: Context | None = None,
-        node_name: str = "yieldpred_recorder",
+        node_name: str = RECORDER_NODE,
         force: bool = False,
         flush_period_s: float = 1.0,
     ) -> None:

@@ -81,10 +81,10 @@ def freeze_startup_heap() -> None:
 
 
 def _check_params_files(args: Sequence[str]) -> None:
-    from yieldpred_ros.ros.node_specs import NODE_NAMES
+    from yieldpred_ros.ros.node_specs import NODE_NAMES, RECORDER_NODE
     from yieldpred_ros.ros.params import check_params_file, params_files
 
-    names = {*NODE_NAMES, "yieldpred_recorder"}
+    names = {*NODE_NAMES, RECORDER_NODE}
     for path in params_files(args):
         check_params_file(path, names)
 
