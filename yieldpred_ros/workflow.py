@@ -494,10 +494,9 @@ def load_stopping(model_dir: Path) -> Any:
     """The red-light model whose stopping term corrects the trajectory stage's mode
     probabilities (``core.modes``): the models' ``red_light.json``, else the
     documented prior, as the trajectory node loads it."""
-    from yieldpred_ros.core.red_light import RED_LIGHT_FILE, RedLightParams
+    from yieldpred_ros.core.red_light import RedLightParams
 
-    path = Path(model_dir) / RED_LIGHT_FILE
-    return RedLightParams.load(path) if path.is_file() else RedLightParams()
+    return RedLightParams.load_beside(model_dir)[0]
 
 
 def evaluate_red_light_stage(ds: Any, model_dir: Path, plots_dir: Path, progress: bool) -> dict[str, Any]:

@@ -145,6 +145,13 @@ class RedLightParams:
             raise ModelFileError(f"{path}: cannot read the red-light parameters ({exc})") from None
         return RedLightParams.from_dict(doc, str(path))
 
+    @staticmethod
+    def load_beside(model_dir: Path) -> tuple[RedLightParams, Path | None]:
+        """The model directory's ``red_light.json`` and its path, else the documented prior and
+        None: what the trajectory stage uses, live and offline, when no file is named."""
+        path = Path(model_dir) / RED_LIGHT_FILE
+        return (RedLightParams.load(path), path) if path.is_file() else (RedLightParams(), None)
+
 
 @dataclass(frozen=True)
 class RedLightRisk:
