@@ -358,9 +358,10 @@ def _pass_speed_at_horizon(
 
 def test_traj_observed_reference_speed_keeps_a_slow_cruiser_slow(scene: SyntheticScene) -> None:
     # a driver cruising at 10 m/s under a 15 m/s limit: the limit pulls it up, its own
-    # reference (the highest speed seen while not accelerating) keeps it near its speed
-    limit = PredictorConfig(reference_speed="limit")
-    observed = PredictorConfig(reference_speed="observed")
+    # reference (the highest speed seen while not accelerating) keeps it near its speed; the
+    # optimiser's own paths (ca_blend 0: constant acceleration would dilute both the same way)
+    limit = PredictorConfig(reference_speed="limit", ca_blend=0.0)
+    observed = PredictorConfig(reference_speed="observed", ca_blend=0.0)
     v_limit = _pass_speed_at_horizon(scene, limit, 10.0, 0.0)
     v_observed = _pass_speed_at_horizon(scene, observed, 10.0, 0.0)
     assert v_limit > 10.3
@@ -380,3 +381,35 @@ def test_traj_reference_speed_moves_the_target_not_the_ceiling() -> None:
     assert dataclasses.replace(inp, v_ref=10.0).v_target == 10.0
     # the ceiling is a function of the limit only (v_ref is not an argument of it)
     assert speed_ceiling(10.0, 0.0, inp.v_lim, OptimizerConfig()) == pytest.approx(1.15 * 15.0)
+
+
+def test_traj_ca_blend_combines_the_paths_within_the_bar_and_the_limit(scene: SyntheticScene) -> None:
+    """The solved path is (1 - w) the optimiser's plus w constant acceleration's; a STOP path
+    stays behind the optimiser's own stop, and constant acceleration's gain is capped at the
+    speed limit (a vehicle accelerating at 3 m/s^2 would gain 9 m/s in 3 s)."""
+    from yieldpred_ros.core.trajectory.baseline import constant_acceleration
+
+    st0 = next(s for s in _states(scene, 20.0) if s.speed_mps > 3.0)
+    ap = scene.map.find(st0.intersection_id, st0.direction, st0.movement)
+    assert ap is not None
+    v0 = ap.speed_limit_mps - 1.0
+    st = dataclasses.replace(st0, distance_to_stop_bar_m=20.0, accel_mps2=3.0, speed_mps=v0)
+    n, dt = 30, 0.1
+    t = dt * np.arange(1, n + 1)
+    s0 = -st.distance_to_stop_bar_m
+    opt_s = s0 + np.minimum(st.speed_mps * t, 18.0)  # stops 2 m before the bar
+    opt_l, opt_v = np.full(n, st.lateral_offset_m), np.full(n, st.speed_mps)
+    off = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=0.0))
+    got = off._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v)
+    for out, want in zip(got, (opt_s, opt_l, opt_v), strict=True):
+        np.testing.assert_array_equal(out, want)
+    w = 0.3
+    on = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=w))
+    s, _, v = on._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v)
+    a_cap = 1.0 / (n * dt)  # from speed_limit - 1 to the limit in the horizon
+    ca_s, _, _ = constant_acceleration(s0, st.lateral_offset_m, v0, a_cap, st.heading_rel_rad, n, dt)
+    np.testing.assert_allclose(s, (1 - w) * opt_s + w * ca_s)
+    assert v.max() <= ap.speed_limit_mps + 1e-9
+    s_stop, _, _ = on._combined(st, ap, Intention.STOP, opt_s, opt_l, opt_v)
+    assert s_stop.max() <= opt_s.max() + 1e-12 and np.all(np.diff(s_stop) >= -1e-12)
+    assert s_stop.max() < s.max()  # the PASS combination went further

@@ -20,6 +20,14 @@ def test_horizon_and_budget_reach_the_predictor() -> None:
     assert predictor_config(DEFAULTS).optimizer.horizon_steps == 30
 
 
+def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
+    """The node's default is the offline evaluation's (make demo compares the two)."""
+    from yieldpred_ros.core.trajectory.predictor import PredictorConfig
+
+    assert predictor_config(DEFAULTS).ca_blend == PredictorConfig().ca_blend
+    assert predictor_config({**DEFAULTS, "ca_blend": 0.0}).ca_blend == 0.0
+
+
 @pytest.mark.parametrize(
     ("change", "named"),
     [

@@ -189,6 +189,15 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         "cycle's predictions); false = before publishing, as offline evaluation does",
     ),
     ParamSpec(
+        "ca_blend",
+        0.4,
+        "weight of constant acceleration in each solved path, (1 - w) the optimiser's plus w "
+        "constant acceleration's from the same state (0: the optimiser alone, the paper; lower it "
+        "for a tracker whose accelerations are noise)",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
         "horizon_s",
         3.0,
         "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "

@@ -47,7 +47,9 @@ _OVERHEAD_CYCLES = 20
 """Cycles over which the node's own time around the vehicle loop (merging, covariances,
 publishing, warnings, markers) is taken at its worst, to size the next loop's budget
 (``fit_cycle_to_period``). Their median was tried: on the synthetic worst case cycles still
-overran the period (p99 1.25-1.64 s) and 4.4 % of the predictions were fallbacks."""
+overran the period (p99 1.25-1.64 s) and 4.4 % of the predictions were fallbacks. The worst of
+the last 5 was tried (2026-12-20, same day): p99 1.57-1.64 s and 39 % fallbacks, against
+0.69 s with 20 (docs/notes/runtime.md)."""
 _DEADLINE_MARGIN_S = 0.03
 """What is left of ``period_s`` at the end of a cycle that used its whole budget [s]."""
 _MIN_LOOP_BUDGET_S = 0.1
@@ -93,15 +95,19 @@ def load_red_light(value: str, weights_path: Path, diagnostics: Any) -> Any:
     --models DIR`` and ``evaluate`` use it), else the documented prior (on /diagnostics)."""
     from yieldpred_ros.core.red_light import RED_LIGHT_FILE, RedLightParams
 
-    path = Path(value).expanduser() if value else weights_path.with_name(RED_LIGHT_FILE)
-    if not path.is_file():
-        if value:
+    if value:
+        path = Path(value).expanduser()
+        if not path.is_file():
             raise ModelFileError(
                 f"red-light parameters file {path} does not exist (parameter red_light_file)"
             )
-        diagnostics.gauge("red-light model", f"prior parameters (no {path})")
-        return RedLightParams()
-    params = RedLightParams.load(path)
+        params = RedLightParams.load(path)
+    else:
+        params, found = RedLightParams.load_beside(weights_path.parent)
+        path = found or weights_path.with_name(RED_LIGHT_FILE)
+        if found is None:
+            diagnostics.gauge("red-light model", f"prior parameters (no {path})")
+            return params
     diagnostics.gauge("red-light model", str(path))
     return params
 
@@ -139,6 +145,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         cycle_budget_s=budget,
         lambda_budget_s=float(values["lambda_budget_s"]),
         lambda_after_publish=bool(values["lambda_after_publish"]),  # finish_cycle after publishing
+        ca_blend=float(values["ca_blend"]),
     )
 
 
@@ -415,7 +422,7 @@ class TrajectoryNode(YieldpredNode):
         self._diag.cycle("trajectory", elapsed)
         publish_s = time.perf_counter() - t_pub
         self._diag.gauge("publishing last cycle [ms]", round(publish_s * 1e3, 1))
-        loop_ms = float(getattr(self._predictor.last_stats, "loop_ms", math.nan))
+        loop_ms = self._predictor.last_stats.loop_ms
         loop_s = loop_ms * 1e-3 if math.isfinite(loop_ms) else elapsed
         self._overheads.append(max(elapsed - loop_s, 0.0) + publish_s)
         if budget is not None:

@@ -28,7 +28,7 @@ import numpy as np
 from yieldpred_ros.core.geometry import Approach, IntersectionMap
 from yieldpred_ros.core.modes import Modes, intention_modes, with_cannot_stop
 from yieldpred_ros.core.red_light import RedLightParams, applicable, p_no_stop
-from yieldpred_ros.core.trajectory.baseline import constant_velocity
+from yieldpred_ros.core.trajectory.baseline import constant_acceleration, constant_velocity
 from yieldpred_ros.core.trajectory.condensed import single_threaded_blas
 from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
 from yieldpred_ros.core.trajectory.optimizer import (
@@ -48,6 +48,17 @@ from yieldpred_ros.core.types import (
     IntentionEstimate,
     PredictedTrajectory,
 )
+
+CA_BLEND = 0.4
+"""Default ``PredictorConfig.ca_blend``, chosen on the development replay (seed 4, first 20
+minutes, the combination applied to the scored paths of one replay of the chain) among 0.2-0.5
+for the lowest every-vehicle ADE: 0.605 m alone, 0.568 / 0.558 / 0.553 / 0.557 m at 0.2 / 0.3 /
+0.4 / 0.5 (constant acceleration 0.664 m); vehicles that stopped do best at 0.2 (0.751 m,
+0.772 m at 0.4), vehicles that went through at 0.4 (1.289 m; constant velocity 1.269 m)."""
+
+CA_BLEND_MIN_SPEED_MPS = 0.3
+"""Only moving vehicles' paths are combined (the development replay's "moving": at least this
+fast): for one standing at the head of a green queue constant acceleration says it stays."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +98,15 @@ class PredictorConfig:
     """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
     (``core.modes``); False: the intention's probabilities as they are (the paper)."""
+    ca_blend: float = CA_BLEND
+    """Forecast combination: each solved mode's path (positions and speeds, front bumper in
+    road coordinates) is ``(1 - w)`` the optimiser's plus ``w`` constant acceleration's from the
+    same state (its gain capped so it does not pass ``max(v0, speed limit)`` within the
+    horizon; a STOP path never beyond the optimiser's own stop). The two err in different ways:
+    the optimiser knows the bar, the leader and the driver's target speed, the measured
+    acceleration knows what the driver is doing now. 0: the optimiser's paths alone (the
+    paper). Vehicles slower than ``CA_BLEND_MIN_SPEED_MPS``, fallbacks and the lambda fits are
+    left as they are."""
     reference_speed: str = "weights"
     """The PASS mode's target speed (``core.trajectory.reference``): "weights" (what the weights
     were learned with, ``TrajectoryWeights.reference``), or "limit" / "observed" to override
@@ -118,12 +138,17 @@ class _LambdaJob:
     """What the lambda updates after a ``predict`` need (run by ``finish_cycle``)."""
 
     order: list[tuple[Approach | None, ApproachState]]
-    intentions: Mapping[int, IntentionEstimate]
     now_s: float
     t_cycle: float
     """perf_counter at the cycle's start: the budgets count from there."""
+    top_modes: Mapping[int, Intention]
+    """Each vehicle's most likely mode this cycle, which its lambda is fitted in (computed once,
+    in ``predict``: the stopping term of the modes calls the red-light model)."""
     budget_s: float
-    """The cycle budget of this ``predict`` call (``cycle_budget_s`` or the caller's lower one)."""
+    """Where the updates stop, from ``t_cycle``: this call's budget (``cycle_budget_s`` or the
+    caller's lower one). Also after publishing: bounding them by ``cycle_budget_s`` instead let
+    the 2-core worst case fall 1.56 s behind (p99) with ``fit_cycle_to_period``, as late as
+    without it (``tools/soak.py``), the workers' updates taking the next cycle's processor."""
 
 
 @dataclass(frozen=True)
@@ -353,8 +378,9 @@ class TrajectoryPredictor:
         budget_s: float | None = None,
     ) -> list[PredictedTrajectory]:
         """One cycle: every vehicle's modes, front to back per lane, then the lambda updates.
-        ``budget_s``: this cycle's budget when lower than ``cycle_budget_s`` (the live node leaves
-        room for what it does after the loop, so that a cycle fits its period)."""
+        ``budget_s``: this cycle's loop budget when lower than ``cycle_budget_s`` (the live node
+        leaves room for what it does after the loop, so that a cycle fits its period); the lambda
+        updates stop there too."""
         with single_threaded_blas():  # once per cycle, not once per solve
             return self._predict(states, intentions, now_s, budget_s)
 
@@ -384,9 +410,11 @@ class TrajectoryPredictor:
                 key=lambda s: s.distance_to_stop_bar_m if math.isfinite(s.distance_to_stop_bar_m) else 1e9
             )
             order.extend((ap, s) for s in group)
+        top_modes: dict[int, Intention] = {}
         for ap, st in order:
             est = intentions.get(st.vehicle_id)
             modes = self.modes_for(st, est)
+            top_modes[st.vehicle_id] = max(modes, key=lambda mp: mp[1])[0]
             over_budget = time.perf_counter() - t_cycle > budget
             lead = self._leader_future(st, by_id, leaders, n, dt)
             red_end = red_end_time(st, cfg.queue)
@@ -428,8 +456,9 @@ class TrajectoryPredictor:
                         self._warm[key] = (st.stamp_s, sol.warm)
                         self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         status = "ok" if self.signal_known(st) else NO_SIGNAL_STATUS
+                        path_s, path_l, path_v = self._combined(st, ap, mode, sol.x, sol.y, sol.v)
                         traj = self._to_msg(
-                            st, ap, mode, p, lam, now_s, sol.x, sol.y, sol.v, sol.a, sol.psi, status=status
+                            st, ap, mode, p, lam, now_s, path_s, path_l, path_v, sol.a, sol.psi, status=status
                         )
                     else:
                         self._warm.pop(key, None)
@@ -449,7 +478,7 @@ class TrajectoryPredictor:
         if self.uncertainty is not None:
             out = self.uncertainty.apply(out, by_id)
         t_unc = time.perf_counter()
-        job = _LambdaJob(order, intentions, now_s, t_cycle, budget)
+        job = _LambdaJob(order, now_s, t_cycle, top_modes, budget)
         self._lambda_job = job if cfg.update_lambda else None
         if not cfg.lambda_after_publish:
             self.finish_cycle()
@@ -503,7 +532,7 @@ class TrajectoryPredictor:
             if spent > job.budget_s or past_lambda_budget:
                 n_deferred = len(due) - k
                 break
-            mode = max(self.modes_for(st, job.intentions.get(st.vehicle_id)), key=lambda mp: mp[1])[0]
+            mode = job.top_modes[st.vehicle_id]
             if self.lambdas.update(st.vehicle_id, job.now_s, self._candidate_fn(mode, job.now_s)) is not None:
                 n_lam += 1
         return n_lam, n_deferred, (time.perf_counter() - t0) * 1e3
@@ -759,6 +788,30 @@ class TrajectoryPredictor:
             fallback=fallback,
             status=status,
         )
+
+    def _combined(
+        self, st: ApproachState, ap: Approach, mode: Intention, s: FloatArray, lat: FloatArray, v: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The optimiser's path combined with constant acceleration (``PredictorConfig.ca_blend``)."""
+        w = self.config.ca_blend
+        if w <= 0.0 or not (math.isfinite(st.speed_mps) and st.speed_mps >= CA_BLEND_MIN_SPEED_MPS):
+            return s, lat, v  # a standing vehicle's "constant acceleration" would say it never moves
+        n, dt = len(s), self.config.optimizer.dt_s
+        v0 = max(st.speed_mps, 0.0)
+        a0 = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
+        if a0 > 0.0:  # constant acceleration would run on past any limit within 3 s
+            limit = ap.speed_limit_mps if math.isfinite(ap.speed_limit_mps) else v0
+            a0 = min(a0, max(max(v0, limit) - v0, 0.0) / (n * dt))
+        psi = st.heading_rel_rad if math.isfinite(st.heading_rel_rad) else 0.0
+        d0, l0 = st.distance_to_stop_bar_m, st.lateral_offset_m
+        cs, cl, cv = constant_acceleration(-d0, l0, v0, a0, psi, n, dt)
+        out_s, out_l, out_v = (1.0 - w) * s + w * cs, (1.0 - w) * lat + w * cl, (1.0 - w) * v + w * cv
+        if mode == Intention.STOP:  # no further than the optimiser's own stop
+            stop = float(np.max(s))
+            past = out_s > stop
+            out_s = np.where(past, stop, out_s)
+            out_v = np.where(past, np.minimum(out_v, v), out_v)
+        return out_s, out_l, out_v
 
     def _fallback(
         self,
