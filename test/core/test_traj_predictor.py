@@ -398,18 +398,19 @@ def test_traj_ca_blend_combines_the_paths_within_the_bar_and_the_limit(scene: Sy
     t = dt * np.arange(1, n + 1)
     s0 = -st.distance_to_stop_bar_m
     opt_s = s0 + np.minimum(st.speed_mps * t, 18.0)  # stops 2 m before the bar
-    opt_l, opt_v = np.full(n, st.lateral_offset_m), np.full(n, st.speed_mps)
+    opt_l, opt_v, opt_a = np.full(n, st.lateral_offset_m), np.full(n, st.speed_mps), np.zeros(n)
     off = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=0.0))
-    got = off._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v)
-    for out, want in zip(got, (opt_s, opt_l, opt_v), strict=True):
+    got = off._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v, opt_a)
+    for out, want in zip(got, (opt_s, opt_l, opt_v, opt_a), strict=True):
         np.testing.assert_array_equal(out, want)
     w = 0.3
     on = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=w))
-    s, _, v = on._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v)
+    s, _, v, a = on._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v, opt_a)
     a_cap = 1.0 / (n * dt)  # from speed_limit - 1 to the limit in the horizon
     ca_s, _, _ = constant_acceleration(s0, st.lateral_offset_m, v0, a_cap, st.heading_rel_rad, n, dt)
     np.testing.assert_allclose(s, (1 - w) * opt_s + w * ca_s)
     assert v.max() <= ap.speed_limit_mps + 1e-9
-    s_stop, _, _ = on._combined(st, ap, Intention.STOP, opt_s, opt_l, opt_v)
+    np.testing.assert_allclose(a, w * 1.0 / (n * dt))  # the capped acceleration, combined too
+    s_stop, _, _, _ = on._combined(st, ap, Intention.STOP, opt_s, opt_l, opt_v, opt_a)
     assert s_stop.max() <= opt_s.max() + 1e-12 and np.all(np.diff(s_stop) >= -1e-12)
     assert s_stop.max() < s.max()  # the PASS combination went further

@@ -99,8 +99,8 @@ class PredictorConfig:
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
     (``core.modes``); False: the intention's probabilities as they are (the paper)."""
     ca_blend: float = CA_BLEND
-    """Forecast combination: each solved mode's path (positions and speeds, front bumper in
-    road coordinates) is ``(1 - w)`` the optimiser's plus ``w`` constant acceleration's from the
+    """Forecast combination: each solved mode's path (positions, speeds and accelerations, front
+    bumper in road coordinates) is ``(1 - w)`` the optimiser's plus ``w`` constant acceleration's from the
     same state (its gain capped so it does not pass ``max(v0, speed limit)`` within the
     horizon; a STOP path never beyond the optimiser's own stop). The two err in different ways:
     the optimiser knows the bar, the leader and the driver's target speed, the measured
@@ -456,10 +456,8 @@ class TrajectoryPredictor:
                         self._warm[key] = (st.stamp_s, sol.warm)
                         self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         status = "ok" if self.signal_known(st) else NO_SIGNAL_STATUS
-                        path_s, path_l, path_v = self._combined(st, ap, mode, sol.x, sol.y, sol.v)
-                        traj = self._to_msg(
-                            st, ap, mode, p, lam, now_s, path_s, path_l, path_v, sol.a, sol.psi, status=status
-                        )
+                        path = self._combined(st, ap, mode, sol.x, sol.y, sol.v, sol.a)
+                        traj = self._to_msg(st, ap, mode, p, lam, now_s, *path, sol.psi, status=status)
                     else:
                         self._warm.pop(key, None)
                         traj = self._fallback(st, ap, mode, p, lam, now_s, f"solver: {sol.status}")
@@ -790,12 +788,20 @@ class TrajectoryPredictor:
         )
 
     def _combined(
-        self, st: ApproachState, ap: Approach, mode: Intention, s: FloatArray, lat: FloatArray, v: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The optimiser's path combined with constant acceleration (``PredictorConfig.ca_blend``)."""
+        self,
+        st: ApproachState,
+        ap: Approach,
+        mode: Intention,
+        s: FloatArray,
+        lat: FloatArray,
+        v: FloatArray,
+        a: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The optimiser's path (s, l, v, a) combined with constant acceleration
+        (``PredictorConfig.ca_blend``)."""
         w = self.config.ca_blend
         if w <= 0.0 or not (math.isfinite(st.speed_mps) and st.speed_mps >= CA_BLEND_MIN_SPEED_MPS):
-            return s, lat, v  # a standing vehicle's "constant acceleration" would say it never moves
+            return s, lat, v, a  # a standing vehicle's "constant acceleration" would say it never moves
         n, dt = len(s), self.config.optimizer.dt_s
         v0 = max(st.speed_mps, 0.0)
         a0 = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
@@ -805,13 +811,16 @@ class TrajectoryPredictor:
         psi = st.heading_rel_rad if math.isfinite(st.heading_rel_rad) else 0.0
         d0, l0 = st.distance_to_stop_bar_m, st.lateral_offset_m
         cs, cl, cv = constant_acceleration(-d0, l0, v0, a0, psi, n, dt)
-        out_s, out_l, out_v = (1.0 - w) * s + w * cs, (1.0 - w) * lat + w * cl, (1.0 - w) * v + w * cv
+        ca = np.where((cv > 0.0) | (a0 >= 0.0), a0, 0.0)  # a braking vehicle stops, then stands
+        out_s, out_l = (1.0 - w) * s + w * cs, (1.0 - w) * lat + w * cl
+        out_v, out_a = (1.0 - w) * v + w * cv, (1.0 - w) * a + w * ca
         if mode == Intention.STOP:  # no further than the optimiser's own stop
             stop = float(np.max(s))
             past = out_s > stop
             out_s = np.where(past, stop, out_s)
             out_v = np.where(past, np.minimum(out_v, v), out_v)
-        return out_s, out_l, out_v
+            out_a = np.where(past, a, out_a)
+        return out_s, out_l, out_v, out_a
 
     def _fallback(
         self,
