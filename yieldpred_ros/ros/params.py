@@ -268,13 +268,14 @@ def lift_command_line_parameters(
             break
         if arg in ("-p", "--param") and i + 1 < len(ros_args) and ":=" in ros_args[i + 1]:
             name, text = ros_args[i + 1].split(":=", 1)
-            values = {
-                node: _command_line_value(name, text, specs)
-                for node, specs in specs_by_node.items()
-                if name in _ROS_PARAMETERS or any(s.name == name for s in specs)
+            declared = {
+                n: next((sp for sp in specs if sp.name == name), None) for n, specs in specs_by_node.items()
             }
-            if values and all(v is not None for v in values.values()):
-                for node, value in values.items():
+            nodes = [n for n, sp in declared.items() if sp is not None or name in _ROS_PARAMETERS]
+            # a name means one parameter type in every node that declares it: parsed once
+            value = _command_line_value(name, text, next((sp for sp in declared.values() if sp), None))
+            if nodes and value is not None:
+                for node in nodes:
                     lifted.setdefault(node, {})[name] = value
                 i += 2
                 continue
@@ -283,7 +284,7 @@ def lift_command_line_parameters(
     return rest, lifted
 
 
-def _command_line_value(name: str, text: str, specs: Sequence[ParamSpec]) -> Value | None:
+def _command_line_value(name: str, text: str, spec: ParamSpec | None) -> Value | None:
     """``text`` of ``-p name:=text`` as the parameter's value; None when it is no scalar."""
     from yieldpred_ros.core.safe_load import SafeLoadError, load_yaml_text
 
@@ -293,7 +294,6 @@ def _command_line_value(name: str, text: str, specs: Sequence[ParamSpec]) -> Val
         value = load_yaml_text(text, f"-p {name}")
     except SafeLoadError:
         return None
-    spec = next((s for s in specs if s.name == name), None)
     if isinstance(value, str) and spec is not None and isinstance(spec.default, float):
         try:
             return float(text)

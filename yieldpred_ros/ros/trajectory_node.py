@@ -104,10 +104,11 @@ def load_red_light(value: str, weights_path: Path, diagnostics: Any) -> Any:
         params = RedLightParams.load(path)
     else:
         params, found = RedLightParams.load_beside(weights_path.parent)
-        path = found or weights_path.with_name(RED_LIGHT_FILE)
         if found is None:
-            diagnostics.gauge("red-light model", f"prior parameters (no {path})")
+            missing = weights_path.with_name(RED_LIGHT_FILE)
+            diagnostics.gauge("red-light model", f"prior parameters (no {missing})")
             return params
+        path = found
     diagnostics.gauge("red-light model", str(path))
     return params
 
