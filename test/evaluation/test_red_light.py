@@ -170,7 +170,7 @@ def test_fitting_puts_the_step_on_the_rule_test_not_on_a_slope() -> None:
 def test_a_version_1_file_loads_without_the_rule_term_and_keeps_its_behaviour(tmp_path: Path) -> None:
     doc = RedLightParams(brake_intercept=-6.0, brake_required_coef=1.5, brake_accel_coef=0.7).to_dict()
     doc["version"] = 1
-    del doc["params"]["brake_rule_coef"]
+    del doc["params"]["brake_rule_coef"], doc["params"]["brake_speed_ratio_coef"]
     (tmp_path / "v1.json").write_text(json.dumps(doc))
     old = RedLightParams.load(tmp_path / "v1.json")
     assert old.brake_rule_coef == 0.0 and old.brake_required_coef == 1.5
@@ -178,6 +178,46 @@ def test_a_version_1_file_loads_without_the_rule_term_and_keeps_its_behaviour(tm
     (tmp_path / "v1x.json").write_text(json.dumps(doc))
     with pytest.raises(ModelFileError, match="exactly the keys"):
         RedLightParams.load(tmp_path / "v1x.json")
+
+
+def test_a_version_2_file_loads_without_the_speed_term_and_keeps_its_behaviour(tmp_path: Path) -> None:
+    doc = RedLightParams(
+        brake_intercept=-5.0, brake_required_coef=0.0, brake_rule_coef=7.0, naive_comfort_decel_mps2=4.5
+    ).to_dict()
+    doc["version"] = 2
+    del doc["params"]["brake_speed_ratio_coef"]
+    (tmp_path / "v2.json").write_text(json.dumps(doc))
+    old = RedLightParams.load(tmp_path / "v2.json")
+    assert old.brake_speed_ratio_coef == 0.0 and old.brake_rule_coef == 7.0
+    st = state(13.0, 24.0, 15.0)
+    assert p_no_stop(st, old) == pytest.approx(1.0 / (1.0 + math.exp(-2.0)))
+    doc["version"] = 4
+    (tmp_path / "v4.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelFileError, match="version 4, expected 1 to 3"):
+        RedLightParams.load(tmp_path / "v4.json")
+
+
+def test_fitting_learns_that_speeders_flagged_by_the_rule_run() -> None:
+    # half a second of yellow left; every vehicle near the bar needs 7-10 m/s^2 and cannot make
+    # it (the rule says "runner"): those above the limit go on, those below it brake hard and
+    # stop. The speed term, not the rule, tells them apart.
+    encs, rows, unit = [], [], []
+    t = RED_S - 0.5
+    limit = state(t, 20.0, 15.0).speed_limit_mps
+    fast_v, slow_v = 1.25 * limit, 0.8 * limit
+    cases = [(d, fast_v, True) for d in np.linspace(22.0, 28.0, 24).tolist()]
+    cases += [(d, slow_v, False) for d in np.linspace(8.0, 10.0, 24).tolist()]
+    cases += [(d, slow_v, False) for d in np.linspace(35.0, 55.0, 20).tolist()]  # can stop
+    for vid, (d, v, runs) in enumerate(cases, start=1):
+        crossing = t + 2.0 if runs else math.nan
+        encs.append(RedLightEncounter(vid, 1, 1, 1, 11, t, t + 2.0, Y, d, RED_S, crossing, v, runs))
+        rows.append(StageRow(state(t, d, v, vid=vid), 0.0, math.nan, math.nan))
+        unit.append(vid - 1)
+    params = fit_red_light([Prepared(encs, rows, unit, 1.0, 1.0, 1)], min_lead_s=1.0)
+    assert params.brake_speed_ratio_coef > 1.0
+    fast, slow = state(t, 25.0, fast_v), state(t, 9.0, slow_v)
+    assert naive_rule(fast, params) and naive_rule(slow, params)
+    assert p_no_stop(fast, params) > 0.5 > p_no_stop(slow, params)
 
 
 def _pass_path(st: ApproachState, speed: float, p: float) -> PredictedTrajectory:

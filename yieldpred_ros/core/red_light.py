@@ -25,8 +25,16 @@ For every vehicle upstream of the bar whose signal group shows yellow or red (``
   (on the simulator ~2 % below 4.5 m/s^2, 67-90 % above), which a term linear in it cannot
   follow; the rule's test carries the step. ``train`` fits the test and the acceleration and
   leaves the linear term at 0 (on the development run, seed 4, it cost 7 points of recall);
-  files of version 1 have no rule term and keep their fitted linear one. Without events to fit
-  on it falls back to a documented prior (50 % at ``PRIOR_BRAKE_MPS2``).
+  files of version 1 have no rule term and keep their fitted linear one. Version 3 adds the
+  vehicle's speed over the limit, ``v / limit``: among vehicles the rule flags, those that
+  then brake hard and stop drive nearer the limit than those that go on (on the simulator all
+  red runners are of its aggressive class, whose desired speed is ~1.10 x the limit; that
+  speeding goes with red running is plausible on real roads but not shown here). Chosen on
+  two development runs, each fitted on the other (seed 21, 30 min, 26 events; seed 23, 90 min,
+  47 events): fitted on 21, the same warnings on 23 at the default threshold and 5 fewer
+  false alarms at 0.6; fitted on 23, 2 fewer on 21 at the same recall. Files of
+  versions 1 and 2 load with it at 0. Without events to fit on it falls back to a documented
+  prior (50 % at ``PRIOR_BRAKE_MPS2``).
 
 Predicted crossing: the PASS trajectory's when that term dominates, else constant speed.
 The parameters, and the two rules ``evaluate`` holds the model against (fitted on the same
@@ -50,8 +58,11 @@ from yieldpred_ros.core.modes import intention_modes, pass_probability
 from yieldpred_ros.core.types import ApproachState, Intention, IntentionEstimate, PredictedTrajectory
 
 RED_LIGHT_FORMAT = "yieldpred-red-light"
-RED_LIGHT_VERSION = 2
-"""Version 2 adds ``brake_rule_coef``; version-1 files load with it at 0 (their behaviour)."""
+RED_LIGHT_VERSION = 3
+"""Version 2 adds ``brake_rule_coef``, version 3 ``brake_speed_ratio_coef``; older files load
+with the missing ones at 0 (their behaviour)."""
+_ADDED_IN = {"brake_rule_coef": 2, "brake_speed_ratio_coef": 3}
+"""The version that added each parameter (absent from older files)."""
 RED_LIGHT_FILE = "red_light.json"
 DEFAULT_WARNING_THRESHOLD = 0.5
 """Default probability at which a warning is published (node parameter) and scored."""
@@ -80,6 +91,8 @@ class RedLightParams:
     """Logistic coefficient per m/s^2 of current acceleration."""
     brake_rule_coef: float = 0.0
     """Logistic coefficient of the naive rule's test (1 if it says "runner", else 0)."""
+    brake_speed_ratio_coef: float = 0.0
+    """Logistic coefficient of the speed over the limit, v / limit."""
     reach_m: float = 120.0
     """Vehicles farther than this from the bar are not assessed (they can always stop)."""
     min_speed_mps: float = 1.0
@@ -108,14 +121,14 @@ class RedLightParams:
         if not isinstance(doc, dict) or doc.get("format") != RED_LIGHT_FORMAT:
             raise ModelFileError(f"{where}: not a yieldpred red-light file (no format {RED_LIGHT_FORMAT!r})")
         version = doc.get("version")
-        if isinstance(version, bool) or version not in (1, RED_LIGHT_VERSION):
+        if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= RED_LIGHT_VERSION:
             raise ModelFileError(
-                f"{where}: red-light version {version!r}, expected 1 or {RED_LIGHT_VERSION}"
+                f"{where}: red-light version {version!r}, expected 1 to {RED_LIGHT_VERSION}"
             )
         body = doc.get("params")
-        names = [f.name for f in fields(RedLightParams) if f.name != "info"]
-        if version == 1:
-            names.remove("brake_rule_coef")
+        names = [
+            f.name for f in fields(RedLightParams) if f.name != "info" and _ADDED_IN.get(f.name, 1) <= version
+        ]
         if not isinstance(body, dict) or set(body) != set(names):
             raise ModelFileError(f"{where}: 'params' must hold exactly the keys {names}")
         for k, v in body.items():
@@ -236,12 +249,18 @@ def must_stop(st: ApproachState) -> bool:
     return st.stamp_s + st.distance_to_stop_bar_m / max(st.speed_mps, 0.1) > red_onset_of(st)
 
 
+def speed_ratio(st: ApproachState) -> float:
+    """Speed over the approach's limit (1 where the limit is unknown)."""
+    lim = st.speed_limit_mps
+    return st.speed_mps / lim if math.isfinite(lim) and lim > 0.0 else 1.0
+
+
 def stop_features(st: ApproachState, params: RedLightParams) -> list[float]:
     """(required deceleration v^2/(2d), current acceleration, the naive rule's test as 0/1 at
-    ``params``' constants) of the stopping logistic."""
+    ``params``' constants, speed over the limit) of the stopping logistic."""
     a = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
     rule = 1.0 if naive_rule(st, params) else 0.0
-    return [required_deceleration(st.distance_to_stop_bar_m, st.speed_mps), a, rule]
+    return [required_deceleration(st.distance_to_stop_bar_m, st.speed_mps), a, rule, speed_ratio(st)]
 
 
 def p_no_stop(st: ApproachState, params: RedLightParams) -> float:
@@ -249,12 +268,13 @@ def p_no_stop(st: ApproachState, params: RedLightParams) -> float:
     reaches the bar before red at its current speed (it does not have to stop)."""
     if not must_stop(st):
         return 0.0
-    req, a, rule = stop_features(st, params)
+    req, a, rule, ratio = stop_features(st, params)
     return _sigmoid(
         params.brake_intercept
         + params.brake_required_coef * req
         + params.brake_accel_coef * a
         + params.brake_rule_coef * rule
+        + params.brake_speed_ratio_coef * ratio
     )
 
 

@@ -483,24 +483,26 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
     )
     fitted = replace(fitted, naive_comfort_decel_mps2=float(best_b), ttb_margin_s=float(best_c))
     # stopping logistic on the rows that must stop to avoid entering on red: in the naive
-    # rule's test and the current acceleration; the required deceleration enters through the
-    # test only (see core.red_light: its event share is a step the linear term cannot follow)
+    # rule's test, the current acceleration and the speed over the limit; the required
+    # deceleration enters through the test only (see core.red_light: its event share is a
+    # step the linear term cannot follow)
     x, y = [], []
     for p in preps:
         for r, u in zip(p.rows, p.unit, strict=True):
             if u is not None and must_stop(r.state):
-                _, a, rule = stop_features(r.state, fitted)
-                x.append([a, rule])
+                _, a, rule, ratio = stop_features(r.state, fitted)
+                x.append([a, rule, ratio])
                 y.append(int(p.encounters[u].event))
     info["n_must_stop_rows"] = len(y)
     info["n_must_stop_rows_event"] = int(sum(y))
-    b0, b_req, b_a, b_rule = base.brake_intercept, base.brake_required_coef, base.brake_accel_coef, 0.0
+    b0, b_req, b_a = base.brake_intercept, base.brake_required_coef, base.brake_accel_coef
+    b_rule, b_ratio = 0.0, 0.0
     if sum(y) >= 5 and len(y) - sum(y) >= 5:
         from sklearn.linear_model import LogisticRegression
 
         clf = LogisticRegression(C=1.0, max_iter=2000).fit(np.asarray(x), np.asarray(y, dtype=np.int64))
         b0, b_req = float(clf.intercept_[0]), 0.0
-        b_a, b_rule = float(clf.coef_[0][0]), float(clf.coef_[0][1])
+        b_a, b_rule, b_ratio = (float(c) for c in clf.coef_[0])
         info["stopping_logistic"] = "fitted"
     else:
         info["stopping_logistic"] = f"prior (50 % at {PRIOR_BRAKE_MPS2} m/s^2): fewer than 5 rows of runners"
@@ -510,6 +512,7 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
         brake_required_coef=b_req,
         brake_accel_coef=b_a,
         brake_rule_coef=b_rule,
+        brake_speed_ratio_coef=b_ratio,
     )
     info["n_encounters"] = len(all_encs)
     info["n_events"] = int(sum(e.event for e in all_encs))
