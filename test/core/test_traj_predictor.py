@@ -399,10 +399,13 @@ def test_traj_ca_blend_combines_the_paths_within_the_bar_and_the_limit(scene: Sy
     s0 = -st.distance_to_stop_bar_m
     opt_s = s0 + np.minimum(st.speed_mps * t, 18.0)  # stops 2 m before the bar
     opt_l, opt_v, opt_a = np.full(n, st.lateral_offset_m), np.full(n, st.speed_mps), np.zeros(n)
-    off = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=0.0))
-    got = off._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v, opt_a)
-    for out, want in zip(got, (opt_s, opt_l, opt_v, opt_a), strict=True):
-        np.testing.assert_array_equal(out, want)
+    off = TrajectoryPredictor(
+        TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=0.0, ca_blend_stop=0.0)
+    )
+    for mode in (Intention.PASS, Intention.STOP):
+        got = off._combined(st, ap, mode, opt_s, opt_l, opt_v, opt_a)
+        for out, want in zip(got, (opt_s, opt_l, opt_v, opt_a), strict=True):
+            np.testing.assert_array_equal(out, want)
     w = 0.3
     on = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=w))
     s, _, v, a = on._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v, opt_a)
@@ -414,3 +417,15 @@ def test_traj_ca_blend_combines_the_paths_within_the_bar_and_the_limit(scene: Sy
     s_stop, _, _, _ = on._combined(st, ap, Intention.STOP, opt_s, opt_l, opt_v, opt_a)
     assert s_stop.max() <= opt_s.max() + 1e-12 and np.all(np.diff(s_stop) >= -1e-12)
     assert s_stop.max() < s.max()  # the PASS combination went further
+    # the STOP mode has its own weight (ca_blend_stop); short of the optimiser's stop it is
+    # the same combination at that weight
+    ws = 0.7
+    stop_only = TrajectoryPredictor(
+        TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend=0.0, ca_blend_stop=ws)
+    )
+    s_pass, _, _, _ = stop_only._combined(st, ap, Intention.PASS, opt_s, opt_l, opt_v, opt_a)
+    np.testing.assert_array_equal(s_pass, opt_s)
+    s_ws, _, _, _ = stop_only._combined(st, ap, Intention.STOP, opt_s, opt_l, opt_v, opt_a)
+    short = (1 - ws) * opt_s + ws * ca_s < opt_s.max()
+    assert short[:5].all()
+    np.testing.assert_allclose(s_ws[short], ((1 - ws) * opt_s + ws * ca_s)[short])

@@ -26,6 +26,8 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
 
     assert predictor_config(DEFAULTS).ca_blend == PredictorConfig().ca_blend
     assert predictor_config({**DEFAULTS, "ca_blend": 0.0}).ca_blend == 0.0
+    assert predictor_config(DEFAULTS).ca_blend_stop == PredictorConfig().ca_blend_stop
+    assert predictor_config({**DEFAULTS, "ca_blend_stop": 0.1}).ca_blend_stop == 0.1
 
 
 @pytest.mark.parametrize(

@@ -193,7 +193,15 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         0.4,
         "weight of constant acceleration in each solved path, (1 - w) the optimiser's plus w "
         "constant acceleration's from the same state (0: the optimiser alone, the paper; lower it "
-        "for a tracker whose accelerations are noise)",
+        "for a tracker whose accelerations are noise); the PASS mode's and a single mode's",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "ca_blend_stop",
+        0.7,
+        "the same weight for STOP-mode paths (a vehicle told to stop that does not is what "
+        "constant acceleration catches; lower it with ca_blend for a noisy tracker)",
         0.0,
         1.0,
     ),

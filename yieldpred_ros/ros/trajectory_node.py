@@ -147,6 +147,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         lambda_budget_s=float(values["lambda_budget_s"]),
         lambda_after_publish=bool(values["lambda_after_publish"]),  # finish_cycle after publishing
         ca_blend=float(values["ca_blend"]),
+        ca_blend_stop=float(values["ca_blend_stop"]),
     )
 
 

@@ -56,6 +56,17 @@ for the lowest every-vehicle ADE: 0.605 m alone, 0.568 / 0.558 / 0.553 / 0.557 m
 0.4 / 0.5 (constant acceleration 0.664 m); vehicles that stopped do best at 0.2 (0.751 m,
 0.772 m at 0.4), vehicles that went through at 0.4 (1.289 m; constant velocity 1.269 m)."""
 
+CA_BLEND_STOP = 0.7
+"""Default ``PredictorConfig.ca_blend_stop``: the STOP mode's weight. Chosen on the development
+replay (seed 4, first 20 minutes, ``tools/dev_breakdown.py --config``, the shipped models of
+2026-12-20) as the one best for vehicles that went through (the class whose target was still
+missed) among those no worse over every vehicle than 0.4 for both modes. STOP weight 0.2 /
+0.4 / 0.55 / 0.7 (PASS 0.4): every vehicle 0.551 / 0.546 / 0.545 / 0.545 m, went through
+1.178 / 1.143 / 1.122 / 1.106 m (constant velocity 1.213 m; most of the gain on those whose
+most likely mode was STOP: 1.591 -> 1.424 m), stopped 0.720 / 0.713 / 0.718 / 0.735 m (IDM
+1.084 m). A larger PASS weight helps over every vehicle and costs those that went through (PASS
+0.5 / 0.6 with STOP 0.55: every vehicle 0.539 / 0.538 m, went through 1.136 / 1.152 m)."""
+
 CA_BLEND_MIN_SPEED_MPS = 0.3
 """Only moving vehicles' paths are combined (the development replay's "moving": at least this
 fast): for one standing at the head of a green queue constant acceleration says it stays."""
@@ -107,6 +118,9 @@ class PredictorConfig:
     acceleration knows what the driver is doing now. 0: the optimiser's paths alone (the
     paper). Vehicles slower than ``CA_BLEND_MIN_SPEED_MPS``, fallbacks and the lambda fits are
     left as they are."""
+    ca_blend_stop: float = CA_BLEND_STOP
+    """The same weight for STOP-mode paths (``ca_blend`` is that of the PASS mode and of a
+    single mode): a vehicle told to stop that does not is what constant acceleration catches."""
     reference_speed: str = "weights"
     """The PASS mode's target speed (``core.trajectory.reference``): "weights" (what the weights
     were learned with, ``TrajectoryWeights.reference``), or "limit" / "observed" to override
@@ -798,8 +812,8 @@ class TrajectoryPredictor:
         a: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """The optimiser's path (s, l, v, a) combined with constant acceleration
-        (``PredictorConfig.ca_blend``)."""
-        w = self.config.ca_blend
+        (``PredictorConfig.ca_blend``, ``ca_blend_stop`` for a STOP path)."""
+        w = self.config.ca_blend_stop if mode == Intention.STOP else self.config.ca_blend
         if w <= 0.0 or not (math.isfinite(st.speed_mps) and st.speed_mps >= CA_BLEND_MIN_SPEED_MPS):
             return s, lat, v, a  # a standing vehicle's "constant acceleration" would say it never moves
         n, dt = len(s), self.config.optimizer.dt_s
