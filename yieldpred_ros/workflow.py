@@ -429,14 +429,13 @@ def evaluate_models(
     model = load_intention(model_dir)
     load_trajectory(model_dir)
     load_trajectory_baselines(model_dir)  # refuse a broken model directory before any work
-    if red_light or red_light_only:
-        load_red_light(model_dir)
+    rl_params = load_red_light(model_dir) if red_light or red_light_only else None
     datasets, episodes = load_episodes([bag], progress)
     (ds,) = datasets
     result: dict[str, Any] = {"bag": str(bag), "models": str(model_dir)}
-    if red_light or red_light_only:  # issue 15: red-light-running warnings
+    if rl_params is not None:  # issue 15: red-light-running warnings
         rl_plots = plots_dir or report.parent
-        result["red_light_running"] = evaluate_red_light_stage(ds, model_dir, rl_plots, progress)
+        result["red_light_running"] = evaluate_red_light_stage(ds, model_dir, rl_params, rl_plots, progress)
     if red_light_only:
         write_json_atomic(report, result)
         return result
@@ -499,12 +498,14 @@ def load_stopping(model_dir: Path) -> Any:
     return RedLightParams.load_beside(model_dir)[0]
 
 
-def evaluate_red_light_stage(ds: Any, model_dir: Path, plots_dir: Path, progress: bool) -> dict[str, Any]:
-    """The ``red_light_running`` report block: the stages for vehicles facing yellow or red only."""
+def evaluate_red_light_stage(
+    ds: Any, model_dir: Path, params: Any, plots_dir: Path, progress: bool
+) -> dict[str, Any]:
+    """The ``red_light_running`` report block: the stages for vehicles facing yellow or red only,
+    scored with ``params`` (the model directory's ``load_red_light``)."""
     from yieldpred_ros.evaluation.red_light import evaluate_red_light, prepare
 
     t0 = time.perf_counter()
-    params = load_red_light(model_dir)
     prep = prepare(ds, load_intention(model_dir), load_trajectory(model_dir), params, progress)
     out = evaluate_red_light(prep, params, plots_dir=Path(plots_dir))
     out["wall_s"] = round(time.perf_counter() - t0, 1)

@@ -160,9 +160,8 @@ class _LambdaJob:
     in ``predict``: the stopping term of the modes calls the red-light model)."""
     budget_s: float
     """Where the updates stop, from ``t_cycle``: this call's budget (``cycle_budget_s`` or the
-    caller's lower one). Also after publishing: bounding them by ``cycle_budget_s`` instead let
-    the 2-core worst case fall 1.56 s behind (p99) with ``fit_cycle_to_period``, as late as
-    without it (``tools/soak.py``), the workers' updates taking the next cycle's processor."""
+    caller's lower one), also after publishing, so that they do not take the next cycle's
+    processor (the soak that chose this: ``docs/notes/runtime.md``)."""
 
 
 @dataclass(frozen=True)
