@@ -1,6 +1,6 @@
 """Trajectory ADE by kind of vehicle on a development replay, for modelling decisions.
 
-    .venv/bin/python tools/dev_breakdown.py --bag DEV_BAG --models MODELDIR [--minutes 20]
+    .venv/bin/python tools/dev_breakdown.py --bag DEV_BAG [DEV_BAG ...] --models MODELDIR [--minutes 20]
         [--config '{"reference_speed": "limit"}']
 
 Runs the offline node chain (``evaluation.trajectory.run_chain``, as ``evaluate`` does) over the
@@ -27,7 +27,10 @@ import numpy as np
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--bag", type=Path, required=True, help="development replay (not the test seed)")
+    ap.add_argument(
+        "--bag", type=Path, nargs="+", required=True,
+        help="development replay(s), not the test seed; several are pooled (e.g. real_check's bags)",
+    )  # fmt: skip
     ap.add_argument("--models", type=Path, required=True, help="directory written by `yieldpred train`")
     ap.add_argument("--minutes", type=float, default=20.0, help="replay only this much data time")
     ap.add_argument("--config", default="{}", help="JSON object of PredictorConfig fields to override")
@@ -35,7 +38,52 @@ def main(argv: list[str] | None = None) -> int:
 
     from yieldpred_ros.core.errors import YieldpredError
     from yieldpred_ros.core.trajectory.predictor import PredictorConfig
-    from yieldpred_ros.core.types import Intention
+
+    try:
+        over = json.loads(args.config)
+        if not isinstance(over, dict):
+            raise ValueError("not a JSON object")
+        cfg = dataclasses.replace(PredictorConfig(), **over)
+    except (ValueError, TypeError) as exc:
+        print(f"dev_breakdown: --config: {exc}", file=sys.stderr)
+        return 1
+    parts = []
+    for bag in args.bag:
+        try:
+            parts.append(_score_bag(bag, args.models, args.minutes, cfg))
+        except YieldpredError as exc:
+            print(f"dev_breakdown: {exc}", file=sys.stderr)
+            return 1
+    ade = np.concatenate([p.ade for p in parts])
+    min_ade = np.concatenate([p.min_ade for p in parts])
+    base = {k: np.concatenate([p.base[k] for p in parts]) for k in parts[0].base}
+    print(f"{'ADE [m]':34s} {'n':>7s} {'model':>6s} {'minADE':>6s} {'CV':>6s} {'CA':>6s} {'IDM':>6s}")
+    for i, (name, _) in enumerate(parts[0].rows):
+        m = np.concatenate([p.rows[i][1] for p in parts])
+        if not m.any():
+            print(f"{name:34s} {0:7d}")
+            continue
+        b = {k: float(v[m].mean()) for k, v in base.items()}
+        print(
+            f"{name:34s} {int(m.sum()):7d} {ade[m].mean():6.3f} {min_ade[m].mean():6.3f} "
+            f"{b['constant_velocity']:6.3f} {b['constant_acceleration']:6.3f} {b['idm']:6.3f}"
+        )
+    return 0
+
+
+@dataclasses.dataclass
+class _Scored:
+    """One bag's scored predictions: ADE of the most likely and of the best mode, the baselines'
+    ADE, and the table's rows as masks over them."""
+
+    ade: np.ndarray
+    min_ade: np.ndarray
+    base: dict[str, np.ndarray]
+    rows: list[tuple[str, np.ndarray]]
+
+
+def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any) -> _Scored:
+    """The node chain over the first ``minutes`` of one bag, scored."""
     from yieldpred_ros.data.bagio import open_replay
     from yieldpred_ros.evaluation.trajectory import episode_windows, run_chain, score_predictions
     from yieldpred_ros.workflow import (
@@ -46,71 +94,58 @@ def main(argv: list[str] | None = None) -> int:
         load_trajectory_baselines,
     )
 
-    try:
-        over = json.loads(args.config)
-        if not isinstance(over, dict):
-            raise ValueError("not a JSON object")
-        cfg = dataclasses.replace(PredictorConfig(), **over)
-    except (ValueError, TypeError) as exc:
-        print(f"dev_breakdown: --config: {exc}", file=sys.stderr)
-        return 1
-    try:
-        replay = open_replay(args.bag)
-        (ds,), _ = load_episodes([args.bag], False)
-        model, weights = load_intention(args.models), load_trajectory(args.models)
-        idm = load_trajectory_baselines(args.models).idm
-    except YieldpredError as exc:
-        print(f"dev_breakdown: {exc}", file=sys.stderr)
-        return 1
+    replay = open_replay(bag)
+    (ds,), _ = load_episodes([bag], False)
+    model, weights = load_intention(models), load_trajectory(models)
+    idm = load_trajectory_baselines(models).idm
 
     def frames() -> Iterator[Any]:
         first = None
         for frame, spat in replay.frames():
             first = frame.stamp_s if first is None else first
-            if frame.stamp_s - first > args.minutes * 60.0:
+            if frame.stamp_s - first > minutes * 60.0:
                 return
             yield frame, spat
 
-    stopping = load_stopping(args.models)
     run = run_chain(
-        replay.map, frames(), model, weights, cfg, progress=True, desc="node chain", stopping=stopping
-    )
+        replay.map, frames(), model, weights, cfg, progress=True, desc=f"node chain {bag.name}",
+        stopping=load_stopping(models),
+    )  # fmt: skip
     sc = score_predictions(
         run.predictions, run.states, run.by_stamp, run.truth, replay.map, idm, episode_windows(ds.episodes)
     )
-    signal = np.asarray(sc.signal)
-    moving = sc.speed >= 0.3
-    p, s = int(Intention.PASS), int(Intention.STOP)
     # a window runs 3 s past the bar: by then the state may be on the next intersection's approach
     here = np.array(
         [run.states[k].intersection_id == i for k, i in zip(sc.keys, sc.episode_intersection, strict=True)],
         dtype=bool,
     ).reshape(len(sc.keys))
-    rows = [
-        ("every vehicle", np.ones(len(sc.keys), bool)),
+    base = {k: np.asarray(v, dtype=np.float64) for k, v in sc.base_ade.items()}
+    return _Scored(np.asarray(sc.ade), np.asarray(sc.min_ade), base, _row_masks(sc, here))
+
+
+def _row_masks(sc: Any, here: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """The table's rows as (name, mask over ``sc``'s predictions)."""
+    from yieldpred_ros.core.types import Intention
+
+    n, signal, moving = len(sc.keys), np.asarray(sc.signal), np.asarray(sc.speed) >= 0.3
+    label, mode = np.asarray(sc.episode_label), np.asarray(sc.mode)
+    p, s = int(Intention.PASS), int(Intention.STOP)
+    return [
+        ("every vehicle", np.ones(n, bool)),
         ("moving", moving),
         ("standing", ~moving),
         *((f"on {name}", signal == name) for name in ("green", "yellow", "red")),
-        ("went through", sc.episode_label == p),
-        ("went through, PASS most likely", (sc.episode_label == p) & (sc.mode == p)),
-        ("went through, STOP most likely", (sc.episode_label == p) & (sc.mode == s)),
-        ("went through, at its intersection", (sc.episode_label == p) & here),
-        ("went through, at the next one", (sc.episode_label == p) & ~here),
-        ("stopped", sc.episode_label == s),
-        ("stopped, STOP most likely", (sc.episode_label == s) & (sc.mode == s)),
-        ("stopped, PASS most likely", (sc.episode_label == s) & (sc.mode == p)),
+        ("signal unknown, moving", ~np.isin(signal, ["green", "yellow", "red"]) & moving),
+        ("signal unknown, standing", ~np.isin(signal, ["green", "yellow", "red"]) & ~moving),
+        ("went through", label == p),
+        ("went through, PASS most likely", (label == p) & (mode == p)),
+        ("went through, STOP most likely", (label == p) & (mode == s)),
+        ("went through, at its intersection", (label == p) & here),
+        ("went through, at the next one", (label == p) & ~here),
+        ("stopped", label == s),
+        ("stopped, STOP most likely", (label == s) & (mode == s)),
+        ("stopped, PASS most likely", (label == s) & (mode == p)),
     ]
-    print(f"{'ADE [m]':34s} {'n':>7s} {'model':>6s} {'minADE':>6s} {'CV':>6s} {'CA':>6s} {'IDM':>6s}")
-    for name, m in rows:
-        if not m.any():
-            print(f"{name:34s} {0:7d}")
-            continue
-        b = {k: float(v[m].mean()) for k, v in sc.base_ade.items()}
-        print(
-            f"{name:34s} {int(m.sum()):7d} {sc.ade[m].mean():6.3f} {sc.min_ade[m].mean():6.3f} "
-            f"{b['constant_velocity']:6.3f} {b['constant_acceleration']:6.3f} {b['idm']:6.3f}"
-        )
-    return 0
 
 
 if __name__ == "__main__":
