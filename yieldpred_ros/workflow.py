@@ -414,13 +414,17 @@ def evaluate_models(
     progress: bool = True,
     red_light: bool = True,
     red_light_only: bool = False,
+    predictor_config: Any = None,
 ) -> dict[str, Any]:
     """Both stages (or the intention only) on a test bag, every baseline on the same points;
     writes the JSON report atomically. A bag without yellow-light episodes still gets the
     every-vehicle figures. ``truth_bag``: the same scene's clean replay (a simulation with
     tracker noise): trajectories are scored against its positions and its episodes.
     ``red_light``: also score red-light-running warnings (``evaluation.red_light``);
-    ``red_light_only``: only those (the stages run just for vehicles facing yellow or red)."""
+    ``red_light_only``: only those (the stages run just for vehicles facing yellow or red).
+    ``predictor_config``: the trajectory stage's ``PredictorConfig`` (default: the shipped
+    defaults; ``evaluate --params`` builds it from a params file), without its wall-clock
+    budgets (``offline_predictor_config``)."""
     from yieldpred_ros.core.intention import NaivePredictor
     from yieldpred_ros.core.intention.baselines import load_baselines
     from yieldpred_ros.data.bagio import open_replay
@@ -435,7 +439,9 @@ def evaluate_models(
     result: dict[str, Any] = {"bag": str(bag), "models": str(model_dir)}
     if rl_params is not None:  # issue 15: red-light-running warnings
         rl_plots = plots_dir or report.parent
-        result["red_light_running"] = evaluate_red_light_stage(ds, model_dir, rl_params, rl_plots, progress)
+        result["red_light_running"] = evaluate_red_light_stage(
+            ds, model_dir, rl_params, rl_plots, progress, predictor_config
+        )
     if red_light_only:
         write_json_atomic(report, result)
         return result
@@ -450,8 +456,11 @@ def evaluate_models(
         replay = open_replay(bag)
         truth_ds = load_episodes([truth_bag], progress)[0][0] if truth_bag is not None else None
         stage = evaluate_trajectory_stage(
-            replay, truth_ds or ds, model_dir, trajectory_episodes, plots_dir, progress, ablations, truth_bag
-        )
+            replay, truth_ds or ds, model_dir, trajectory_episodes, plots_dir, progress, ablations, truth_bag,
+            predictor_config,
+        )  # fmt: skip
+        if predictor_config is not None:
+            stage["trajectory"]["predictor_config"] = _config_summary(predictor_config)
         if truth_bag is not None:
             stage["trajectory"]["truth_bag"] = str(truth_bag)
         result.update(stage)
@@ -498,15 +507,32 @@ def load_stopping(model_dir: Path) -> Any:
     return RedLightParams.load_beside(model_dir)[0]
 
 
+def _config_summary(config: Any) -> dict[str, Any]:
+    """The settings a params file changed from the defaults (for the report)."""
+    from yieldpred_ros.core.trajectory.predictor import PredictorConfig
+    from yieldpred_ros.evaluation.trajectory import offline_predictor_config
+
+    used, base = offline_predictor_config(config), offline_predictor_config(PredictorConfig())
+    return {
+        f.name: getattr(used, f.name)
+        for f in dataclasses.fields(used)
+        if isinstance(getattr(used, f.name), (bool, int, float, str))
+        and getattr(used, f.name) != getattr(base, f.name)
+    }
+
+
 def evaluate_red_light_stage(
-    ds: Any, model_dir: Path, params: Any, plots_dir: Path, progress: bool
+    ds: Any, model_dir: Path, params: Any, plots_dir: Path, progress: bool, predictor_config: Any = None
 ) -> dict[str, Any]:
     """The ``red_light_running`` report block: the stages for vehicles facing yellow or red only,
     scored with ``params`` (the model directory's ``load_red_light``)."""
     from yieldpred_ros.evaluation.red_light import evaluate_red_light, prepare
 
     t0 = time.perf_counter()
-    prep = prepare(ds, load_intention(model_dir), load_trajectory(model_dir), params, progress)
+    prep = prepare(
+        ds, load_intention(model_dir), load_trajectory(model_dir), params, progress,
+        predictor_config=predictor_config,
+    )  # fmt: skip
     out = evaluate_red_light(prep, params, plots_dir=Path(plots_dir))
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out
@@ -521,6 +547,7 @@ def evaluate_trajectory_stage(
     progress: bool,
     ablations: bool = False,
     truth_bag: Path | None = None,
+    predictor_config: Any = None,
 ) -> dict[str, Any]:
     """The node chain over the whole replay (``evaluation.trajectory.run_chain``), scored on
     every vehicle's own future; the episode block on ``n_episodes`` test trajectories (half
@@ -568,10 +595,12 @@ def evaluate_trajectory_stage(
 
         pool = ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"))
         ablation_jobs = [
-            pool.submit(_ablation_ade, replay.path, model_dir, kind, windows, selected, truth_bag)
+            pool.submit(
+                _ablation_ade, replay.path, model_dir, kind, windows, selected, truth_bag, predictor_config
+            )
             for kind in ("oracle_mode", "fixed_lambda")
         ]
-    run, scores = chain(model, None, "trajectory stage")
+    run, scores = chain(model, predictor_config, "trajectory stage")
     out = trajectory_report(scores, selected)
     out["all_episodes"] = {
         k: v for k, v in trajectory_report(scores, None).items() if k not in ("all_vehicles", "n_unscored")
@@ -601,6 +630,7 @@ def _ablation_ade(
     windows: Sequence[Any],
     selected: set[tuple[int, int]],
     truth_bag: Path | None = None,
+    base_config: Any = None,
 ) -> float:
     """Episode ADE of one ablation of the chain (a worker process of ``evaluate --ablations``):
     ``oracle_mode`` gives episode vehicles their true outcome as the intention inside their
@@ -618,7 +648,7 @@ def _ablation_ade(
     replay = open_replay(bag)
     model, weights = load_intention(model_dir), load_trajectory(model_dir)
     idm = load_trajectory_baselines(model_dir).idm
-    config = None
+    config = base_config
     intention: Any = model
     if kind == "oracle_mode":
         by_vehicle: dict[int, list[Any]] = {}
@@ -626,7 +656,7 @@ def _ablation_ade(
             by_vehicle.setdefault(w.vehicle_id, []).append((w.start_s, w.end_s, w.label))
         intention = OracleIntention(model, by_vehicle)
     else:
-        config = PredictorConfig(update_lambda=False)
+        config = dataclasses.replace(base_config or PredictorConfig(), update_lambda=False)
     stopping = load_stopping(model_dir)
     run = run_chain(replay.map, replay.frames(), intention, weights, config, stopping=stopping)
     if truth_bag is not None:

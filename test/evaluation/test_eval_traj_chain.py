@@ -213,3 +213,44 @@ def test_evaluate_against_a_clean_truth_bag(bag: Path, tmp_path: Path) -> None:
     cv = "constant_velocity"
     assert against_truth["baselines"][cv]["ade_m"] < 0.95 * against_noise["baselines"][cv]["ade_m"]
     assert against_truth["n_predictions"] == against_noise["n_predictions"]
+
+
+def test_evaluate_takes_the_trajectory_nodes_parameters_from_a_params_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`evaluate --params`: the node's ca_blend and ca_blend_stop set the offline predictor,
+    checked as the node checks them; a neighbour's /** key is not an error."""
+    bag = _bag(tmp_path, with_yellow=False)
+
+    def evaluate(params: str | None, name: str) -> tuple[int, dict[str, object] | None]:
+        report = tmp_path / f"{name}.json"
+        args = ["evaluate", "--bag", str(bag), "--models", str(MODELS), "--report", str(report), "--quiet"]
+        if params is not None:
+            path = tmp_path / f"{name}.yaml"
+            path.write_text(params)
+            args += ["--params", str(path)]
+        rc = main(args)
+        return rc, json.loads(report.read_text()) if rc == 0 else None
+
+    rc, default = evaluate(None, "default")
+    assert rc == 0 and default is not None
+    rc, paper = evaluate(
+        "/**:\n  ros__parameters:\n    frame_id: map\n    max_objects: 500\n"
+        "/**/trajectory:\n  ros__parameters:\n    ca_blend: 0\n    ca_blend_stop: 0.0\n",
+        "paper",
+    )
+    assert rc == 0 and paper is not None
+    assert paper["trajectory"]["predictor_config"] == {"ca_blend": 0.0, "ca_blend_stop": 0.0}  # type: ignore[index]
+    ade = [d["trajectory"]["all_vehicles"]["ade_m"] for d in (default, paper)]  # type: ignore[index]
+    assert ade[0] != ade[1]
+    capsys.readouterr()
+    for text, named in (
+        ("/**/trajectory:\n  ros__parameters:\n    ca_blend: 2.0\n", "ca_blend = 2.0 is above the maximum 1"),
+        ("/**/trajectory:\n  ros__parameters:\n    ca_blnd: 0.1\n", "trajectory has no parameter 'ca_blnd'"),
+        ("/**:\n  ros__parameters:\n    nobody_has_this: 1\n", "no parameter 'nobody_has_this'"),
+        ("/**/trajectory:\n  ros__parameters:\n    horizon_s: 4.0\n", "horizon_s = 4.0"),
+        ("/**/trajectry:\n  ros__parameters:\n    ca_blend: 0.1\n", "names no yieldpred node"),
+    ):
+        rc, _ = evaluate(text, "bad")
+        err = capsys.readouterr().err
+        assert rc == 1 and named in err and "bad.yaml" in err and "Traceback" not in err, err

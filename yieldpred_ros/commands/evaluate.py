@@ -72,7 +72,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-red-light", action="store_true", help="skip the red-light-running warnings' evaluation"
     )
+    parser.add_argument(
+        "--params",
+        type=Path,
+        default=None,
+        metavar="PARAMS.yaml",
+        help="a ROS params file (as `yieldpred run` takes, e.g. config/yieldpred.yaml): the "
+        "trajectory node's parameters in it (ca_blend, ca_blend_stop, ...) set the offline "
+        "predictor as they would the live one, checked as the node checks them; its wall-clock "
+        "budgets do not apply offline, and horizon_s must be the scored 3 s",
+    )
     add_quiet(parser, "no progress bars")
+
+
+def predictor_config_from_params(path: Path) -> object:
+    """The offline predictor's settings from a params file's trajectory-node parameters
+    (``trajectory_node.predictor_config``, as the live node builds them)."""
+    from yieldpred_ros.core.errors import ConfigError
+    from yieldpred_ros.ros import node_specs
+    from yieldpred_ros.ros.params import node_values_from_file
+    from yieldpred_ros.ros.trajectory_node import predictor_config
+
+    values = node_values_from_file(
+        str(path),
+        node_specs.TRAJECTORY_NODE,
+        node_specs.TRAJECTORY_SPECS,
+        node_specs.NODE_NAMES,
+        node_specs.all_node_parameters(),
+    )
+    if float(values["horizon_s"]) != 3.0:
+        raise ConfigError(
+            f"params file {path}: horizon_s = {values['horizon_s']!r}; evaluate scores 3 s predictions "
+            "(leave horizon_s at 3.0 here)"
+        )
+    return predictor_config(values)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     from yieldpred_ros.workflow import evaluate_models
 
     n = None if args.all_episodes else args.trajectory_episodes
+    predictor = predictor_config_from_params(args.params) if args.params is not None else None
     result = evaluate_models(
         args.bag,
         args.models,
@@ -92,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         red_light=not (args.no_red_light or args.intention_only),
         red_light_only=args.red_light_only,
+        predictor_config=predictor,
     )
     print(format_table(result))
     print(f"report: {args.report}")

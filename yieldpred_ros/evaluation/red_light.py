@@ -295,11 +295,15 @@ def prepare(
     params: RedLightParams,
     progress: bool = False,
     config: RedLightConfig | None = None,
+    predictor_config: PredictorConfig | None = None,
 ) -> Prepared:
     """Encounters of a dataset, the stages' rows and which encounter each row belongs to."""
     cfg = config or RedLightConfig()
     encounters = red_light_encounters(ds.tracks, cfg)
-    rows = stage_rows(ds.tracks, intention_model, weights, ds.map, params, config=cfg, progress=progress)
+    rows = stage_rows(
+        ds.tracks, intention_model, weights, ds.map, params, config=cfg, progress=progress,
+        predictor_config=predictor_config,
+    )  # fmt: skip
     index = encounter_index(encounters)
     unit = [encounter_of(r.state, encounters, index) for r in rows]
     hours = observed_hours(ds.tracks)

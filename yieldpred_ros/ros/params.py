@@ -238,6 +238,42 @@ def check_params_file(path: str, node_names: Collection[str]) -> None:
             raise ConfigError(f"params file {path}: section {key!r} must hold one 'ros__parameters' mapping")
 
 
+def node_values_from_file(
+    path: str, node: str, specs: Sequence[ParamSpec], node_names: Collection[str], every_name: Collection[str]
+) -> dict[str, Value]:
+    """One node's parameter values as a params file gives them to it (defaults, then ``/**``
+    keys, then its own section's), with the checks the node makes at start-up, for offline
+    tools that run the node's code without the node (``evaluate --params``). ``every_name``:
+    every parameter some node declares (a ``/**`` key of a neighbour is not an error; a name
+    nobody declares is). One ConfigError sentence naming the file and the parameter."""
+    from yieldpred_ros.core.safe_load import load_yaml_file
+
+    check_params_file(path, node_names)
+    doc = load_yaml_file(path)
+    by_name = {sp.name: sp for sp in specs}
+    values: dict[str, Value] = {sp.name: sp.default for sp in specs}
+    ranked = sorted(doc.items(), key=lambda kv: str(kv[0]).rstrip("/").rsplit("/", 1)[-1] == node)
+    for key, section in ranked:
+        mine = str(key).rstrip("/").rsplit("/", 1)[-1]
+        if mine not in ("*", "**", node):
+            continue
+        for name, value in section["ros__parameters"].items():
+            spec = by_name.get(str(name))
+            if spec is None:
+                if str(name) in _ROS_PARAMETERS:
+                    continue
+                if mine == node or str(name) not in every_name:
+                    raise ConfigError(
+                        f"params file {path}: section {key!r}: {node} has no parameter {name!r}"
+                    )
+                continue
+            why = spec.problem(value)
+            if why is not None:
+                raise ConfigError(f"params file {path}: section {key!r}: {why}")
+            values[spec.name] = _coerce(spec, value)
+    return values
+
+
 def params_files(args: Sequence[str]) -> list[str]:
     """The ``--params-file`` arguments of a ROS command line."""
     return [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
