@@ -5,6 +5,9 @@
 # noisy seed 2 with `--truth` (trajectories scored against the clean positions the simulator
 # also writes), and print the tables beside `make paper`'s clean ones when OUT_CLEAN has them.
 #   tools/noise_check.sh [OUT] [PROFILE]        (default out/noise, ngsim)
+# PARAMS=FILE.yaml: evaluate with that params file's trajectory-node parameters (`evaluate
+# --params`, e.g. ca_blend 0 for this tracker); REPORT: the report's name (default report.json).
+# Steps whose output exists are skipped (the simulations, the conversions, the models).
 set -euo pipefail
 out="${1:-out/noise}"
 profile="${2:-ngsim}"
@@ -22,7 +25,9 @@ for seed in 1 2; do
       --out "$out/truth$seed" --force
   fi
 done
-yp train --bag "$out/bag1" --out "$out/models" --force
-yp evaluate --bag "$out/bag2" --models "$out/models" --truth "$out/truth2" --report "$out/report.json"
-.venv/bin/python tools/paper_table.py "$out" | tee "$out/tables.md"
-echo "figures: $out/report.json, tables in $out/tables.md"
+[ -f "$out/models/manifest.json" ] || yp train --bag "$out/bag1" --out "$out/models" --force
+report="${REPORT:-report.json}"
+yp evaluate --bag "$out/bag2" --models "$out/models" --truth "$out/truth2" --report "$out/$report" \
+  ${PARAMS:+--params "$PARAMS"}
+[ "$report" = report.json ] && .venv/bin/python tools/paper_table.py "$out" | tee "$out/tables.md"
+echo "figures: $out/$report${PARAMS:+ (with $PARAMS)}, tables in $out/tables.md"
