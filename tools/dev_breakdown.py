@@ -34,6 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--models", type=Path, required=True, help="directory written by `yieldpred train`")
     ap.add_argument("--minutes", type=float, default=20.0, help="replay only this much data time")
     ap.add_argument("--config", default="{}", help="JSON object of PredictorConfig fields to override")
+    ap.add_argument(
+        "--truth", type=Path, nargs="+", default=None,
+        help="each bag's clean replay (a simulation with tracker noise), in --bag's order: scored against it",
+    )  # fmt: skip
     args = ap.parse_args(argv)
 
     from yieldpred_ros.core.errors import YieldpredError
@@ -47,10 +51,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError) as exc:
         print(f"dev_breakdown: --config: {exc}", file=sys.stderr)
         return 1
+    truths = args.truth or [None] * len(args.bag)
+    if len(truths) != len(args.bag):
+        print("dev_breakdown: --truth needs one clean bag per --bag", file=sys.stderr)
+        return 1
     parts = []
-    for bag in args.bag:
+    for bag, truth in zip(args.bag, truths, strict=True):
         try:
-            parts.append(_score_bag(bag, args.models, args.minutes, cfg))
+            parts.append(_score_bag(bag, args.models, args.minutes, cfg, truth))
         except YieldpredError as exc:
             print(f"dev_breakdown: {exc}", file=sys.stderr)
             return 1
@@ -82,10 +90,16 @@ class _Scored:
     rows: list[tuple[str, np.ndarray]]
 
 
-def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any) -> _Scored:
-    """The node chain over the first ``minutes`` of one bag, scored."""
+def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any, truth: Path | None = None) -> _Scored:
+    """The node chain over the first ``minutes`` of one bag, scored (against ``truth``'s
+    positions and episodes when given, as ``evaluate --truth``)."""
     from yieldpred_ros.data.bagio import open_replay
-    from yieldpred_ros.evaluation.trajectory import episode_windows, run_chain, score_predictions
+    from yieldpred_ros.evaluation.trajectory import (
+        episode_windows,
+        ground_truth_of,
+        run_chain,
+        score_predictions,
+    )
     from yieldpred_ros.workflow import (
         load_episodes,
         load_intention,
@@ -95,7 +109,7 @@ def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any) -> _Scored:
     )
 
     replay = open_replay(bag)
-    (ds,), _ = load_episodes([bag], False)
+    (ds,), _ = load_episodes([truth or bag], False)
     model, weights = load_intention(models), load_trajectory(models)
     idm = load_trajectory_baselines(models).idm
 
@@ -111,6 +125,8 @@ def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any) -> _Scored:
         replay.map, frames(), model, weights, cfg, progress=True, desc=f"node chain {bag.name}",
         stopping=load_stopping(models),
     )  # fmt: skip
+    if truth is not None:
+        run.truth = ground_truth_of(open_replay(truth).frames())
     sc = score_predictions(
         run.predictions, run.states, run.by_stamp, run.truth, replay.map, idm, episode_windows(ds.episodes)
     )

@@ -429,3 +429,48 @@ def test_traj_ca_blend_combines_the_paths_within_the_bar_and_the_limit(scene: Sy
     short = (1 - ws) * opt_s + ws * ca_s < opt_s.max()
     assert short[:5].all()
     np.testing.assert_allclose(s_ws[short], ((1 - ws) * opt_s + ws * ca_s)[short])
+
+
+def test_traj_ca_blend_runs_pass_paths_on_the_speed_trend_and_stop_paths_on_the_reported_accel(
+    scene: SyntheticScene,
+) -> None:
+    """ca_blend_accel "speed_trend_pass" (the default): a PASS path's constant-acceleration part
+    uses the slope of the vehicle's own observed speeds, a STOP path's the reported
+    acceleration (braking shows there first); without a second of history, the reported one."""
+    from yieldpred_ros.core.trajectory.baseline import constant_acceleration
+
+    st0 = next(s for s in _states(scene, 20.0) if s.speed_mps > 3.0)
+    ap = scene.map.find(st0.intersection_id, st0.direction, st0.movement)
+    assert ap is not None
+    n, dt, w = 30, 0.1, 0.4
+    v_now = ap.speed_limit_mps - 4.0  # room to accelerate at 1 m/s^2 for 3 s under the limit
+    # observed: speeds rising at 1 m/s^2 over the last second; reported now: braking at 2 m/s^2
+    hist = [
+        dataclasses.replace(st0, stamp_s=st0.stamp_s - 1.0 + 0.1 * k, speed_mps=v_now - 1.0 + 0.1 * k)
+        for k in range(11)
+    ]
+    st = dataclasses.replace(hist[-1], accel_mps2=-2.0, distance_to_stop_bar_m=80.0)
+    opt_s = -st.distance_to_stop_bar_m + st.speed_mps * dt * np.arange(1, n + 1)
+    opt_l, opt_v, opt_a = np.full(n, st.lateral_offset_m), np.full(n, st.speed_mps), np.zeros(n)
+
+    def combined(how: str, mode: Intention, observe: bool) -> np.ndarray:
+        cfg = PredictorConfig(ca_blend=w, ca_blend_stop=w, ca_blend_accel=how)
+        pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, cfg)
+        if observe:
+            for h in hist:
+                pred.observe([h])
+        return pred._combined(st, ap, mode, opt_s, opt_l, opt_v, opt_a)[0]
+
+    def expect(a: float) -> np.ndarray:
+        ca_s, _, _ = constant_acceleration(
+            -st.distance_to_stop_bar_m, st.lateral_offset_m, st.speed_mps, a, st.heading_rel_rad, n, dt
+        )
+        return (1 - w) * opt_s + w * ca_s
+
+    np.testing.assert_allclose(combined("speed_trend_pass", Intention.PASS, True), expect(1.0), atol=1e-9)
+    np.testing.assert_allclose(combined("speed_trend_pass", Intention.STOP, True)[:5], expect(-2.0)[:5])
+    np.testing.assert_allclose(combined("reported", Intention.PASS, True), expect(-2.0))
+    np.testing.assert_allclose(combined("blend", Intention.PASS, True), expect(-0.5), atol=1e-9)
+    np.testing.assert_allclose(combined("speed_trend_pass", Intention.PASS, False), expect(-2.0))
+    with pytest.raises(ValueError, match="ca_blend_accel must be one of"):
+        TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend_accel="smooth"))

@@ -28,6 +28,10 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
     assert predictor_config({**DEFAULTS, "ca_blend": 0.0}).ca_blend == 0.0
     assert predictor_config(DEFAULTS).ca_blend_stop == PredictorConfig().ca_blend_stop
     assert predictor_config({**DEFAULTS, "ca_blend_stop": 0.1}).ca_blend_stop == 0.1
+    assert predictor_config(DEFAULTS).ca_blend_accel == PredictorConfig().ca_blend_accel
+    assert predictor_config({**DEFAULTS, "ca_blend_accel": "reported"}).ca_blend_accel == "reported"
+    with pytest.raises(ConfigError, match=r"parameter ca_blend_accel \('smooth'\) must be one of"):
+        predictor_config({**DEFAULTS, "ca_blend_accel": "smooth"})
 
 
 @pytest.mark.parametrize(

@@ -198,6 +198,14 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         1.0,
     ),
     ParamSpec(
+        "ca_blend_accel",
+        "speed_trend_pass",
+        "the acceleration constant acceleration runs on in the combination: reported (the "
+        "tracker's), speed_trend (slope of the vehicle's own speeds over the last second), blend "
+        "(their mean) or speed_trend_pass (the trend for PASS paths, the reported one for STOP "
+        "paths, where braking shows first)",
+    ),
+    ParamSpec(
         "ca_blend_stop",
         0.7,
         "the same weight for STOP-mode paths (a vehicle told to stop that does not is what "

@@ -134,6 +134,11 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         raise ConfigError(
             f"parameter horizon_s ({horizon_s:g} s) is not a multiple of the {dt:g} s time step"
         )
+    accels = _trajectory_api().CA_BLEND_ACCELS
+    if values["ca_blend_accel"] not in accels:
+        raise ConfigError(
+            f"parameter ca_blend_accel ({values['ca_blend_accel']!r}) must be one of {', '.join(accels)}"
+        )
     budget, period = float(values["cycle_budget_s"]), float(values["period_s"])
     if budget >= period:
         raise ConfigError(
@@ -148,6 +153,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         lambda_after_publish=bool(values["lambda_after_publish"]),  # finish_cycle after publishing
         ca_blend=float(values["ca_blend"]),
         ca_blend_stop=float(values["ca_blend_stop"]),
+        ca_blend_accel=str(values["ca_blend_accel"]),
     )
 
 

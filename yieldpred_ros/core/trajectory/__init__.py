@@ -23,11 +23,17 @@ from yieldpred_ros.core.trajectory.optimizer import (
     TrajectoryOptimizer,
     WarmStart,
 )
-from yieldpred_ros.core.trajectory.predictor import PredictorConfig, PredictorStats, TrajectoryPredictor
+from yieldpred_ros.core.trajectory.predictor import (
+    CA_BLEND_ACCELS,
+    PredictorConfig,
+    PredictorStats,
+    TrajectoryPredictor,
+)
 from yieldpred_ros.core.trajectory.queue import QueueConfig, QueueSlot, launch_step, queue_slot, red_end_time
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights, lambda_scale
 
 __all__ = [
+    "CA_BLEND_ACCELS",
     "FEATURE_NAMES",
     "Demonstration",
     "DriverLambdaConfig",

@@ -67,6 +67,9 @@ most likely mode was STOP: 1.591 -> 1.424 m), stopped 0.720 / 0.713 / 0.718 / 0.
 1.084 m). A larger PASS weight helps over every vehicle and costs those that went through (PASS
 0.5 / 0.6 with STOP 0.55: every vehicle 0.539 / 0.538 m, went through 1.136 / 1.152 m)."""
 
+CA_BLEND_ACCELS = ("reported", "speed_trend", "speed_trend_pass", "blend")
+"""Values of ``PredictorConfig.ca_blend_accel``."""
+
 CA_BLEND_MIN_SPEED_MPS = 0.3
 """Only moving vehicles' paths are combined (the development replay's "moving": at least this
 fast): for one standing at the head of a green queue constant acceleration says it stays."""
@@ -118,6 +121,19 @@ class PredictorConfig:
     acceleration knows what the driver is doing now. 0: the optimiser's paths alone (the
     paper). Vehicles slower than ``CA_BLEND_MIN_SPEED_MPS``, fallbacks and the lambda fits are
     left as they are."""
+    ca_blend_accel: str = "speed_trend_pass"
+    """The acceleration constant acceleration's part of the combination runs on (``CA_BLEND_ACCELS``):
+    "reported" (the state's), "speed_trend" (the least-squares slope of the vehicle's own
+    observed speeds over ``accel_window_s``; the state's where the history is shorter), "blend"
+    (their mean) or "speed_trend_pass" (the trend for PASS and single-mode paths, the reported
+    one for STOP paths: braking shows in the reported acceleration before it shows in a 1 s
+    trend). Chosen on the development replay (seed 4, first 20 minutes, ``tools/dev_breakdown.py
+    --config``): reported / speed_trend / blend / speed_trend_pass, every vehicle 0.545 / 0.529
+    / 0.531 / **0.527** m, went through 1.106 / 1.048 / 1.077 / **1.029** m, stopped **0.735** /
+    0.814 / 0.772 / **0.735** m; with the ``ngsim`` tracker-noise profile (seed 4 noisy, models
+    trained on noisy seed 1, scored against the clean positions) every vehicle 1.301 m reported,
+    1.194 m speed_trend (IDM 1.137 m). The simulator's drivers dawdle (SUMO's sigma): an
+    instant's acceleration says less about the next 3 s than the last second's trend."""
     ca_blend_stop: float = CA_BLEND_STOP
     """The same weight for STOP-mode paths (``ca_blend`` is that of the PASS mode and of a
     single mode): a vehicle told to stop that does not is what constant acceleration catches."""
@@ -245,6 +261,9 @@ class TrajectoryPredictor:
         self.config = cfg = config or PredictorConfig()
         self.optimizer = TrajectoryOptimizer(cfg.optimizer)
         self._reference = self._reference_config(weights, cfg)
+        if cfg.ca_blend_accel not in CA_BLEND_ACCELS:
+            choices = ", ".join(CA_BLEND_ACCELS)
+            raise ValueError(f"ca_blend_accel must be one of {choices}, not {cfg.ca_blend_accel!r}")
         self._lambda_config = replace(
             cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
         )  # the history also gives the reference speed: keep as much as its window needs
@@ -818,6 +837,11 @@ class TrajectoryPredictor:
         n, dt = len(s), self.config.optimizer.dt_s
         v0 = max(st.speed_mps, 0.0)
         a0 = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
+        how = self.config.ca_blend_accel
+        if how == "speed_trend" or (how == "speed_trend_pass" and mode != Intention.STOP) or how == "blend":
+            trend = self._speed_trend(st)
+            if trend is not None:
+                a0 = 0.5 * (a0 + trend) if how == "blend" else trend
         if a0 > 0.0:  # constant acceleration would run on past any limit within 3 s
             limit = ap.speed_limit_mps if math.isfinite(ap.speed_limit_mps) else v0
             a0 = min(a0, max(max(v0, limit) - v0, 0.0) / (n * dt))
