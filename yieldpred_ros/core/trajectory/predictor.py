@@ -132,8 +132,10 @@ class PredictorConfig:
     / 0.531 / **0.527** m, went through 1.106 / 1.048 / 1.077 / **1.029** m, stopped **0.735** /
     0.814 / 0.772 / **0.735** m; with the ``ngsim`` tracker-noise profile (seed 4 noisy, models
     trained on noisy seed 1, scored against the clean positions) every vehicle 1.301 m reported,
-    1.194 m speed_trend (IDM 1.137 m). The simulator's drivers dawdle (SUMO's sigma): an
-    instant's acceleration says less about the next 3 s than the last second's trend."""
+    1.194 m speed_trend, 1.220 m speed_trend_pass (IDM 1.137 m): for such a tracker
+    "speed_trend" (its STOP paths then lag a braking driver by about half a second). The
+    simulator's drivers dawdle (SUMO's sigma): an instant's acceleration says less about the
+    next 3 s than the last second's trend."""
     ca_blend_stop: float = CA_BLEND_STOP
     """The same weight for STOP-mode paths (``ca_blend`` is that of the PASS mode and of a
     single mode): a vehicle told to stop that does not is what constant acceleration catches."""
