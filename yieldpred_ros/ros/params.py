@@ -212,11 +212,21 @@ def common_specs() -> list[ParamSpec]:
     ]
 
 
+def _section_node(key: Any) -> str:
+    """The node name a params-file section key is for (``*``/``**``: every node)."""
+    return str(key).rstrip("/").rsplit("/", 1)[-1]
+
+
 def check_params_file(path: str, node_names: Collection[str]) -> None:
     """Refuse a params file the nodes would silently half-ignore: not strict YAML (duplicate
     keys, alias bombs), a section for a node that does not exist (``/**/perceptoin_input``),
     or a section without a ``ros__parameters`` mapping. One ConfigError sentence with the line.
     Parameter names and values are then checked by each node (:func:`declare`)."""
+    _checked_params_doc(path, node_names)
+
+
+def _checked_params_doc(path: str, node_names: Collection[str]) -> dict[Any, Any]:
+    """The params file's sections, after :func:`check_params_file`'s checks."""
     from yieldpred_ros.core.safe_load import SafeLoadError, load_yaml_file
 
     try:
@@ -227,7 +237,7 @@ def check_params_file(path: str, node_names: Collection[str]) -> None:
         raise ConfigError(f"params file {path}: expected node sections (e.g. '/**/intention:'), got {doc!r}")
     known = sorted(node_names)
     for key, section in doc.items():
-        name = str(key).rstrip("/").rsplit("/", 1)[-1]
+        name = _section_node(key)
         if name not in ("*", "**") and name not in node_names:
             raise ConfigError(
                 f"params file {path}: section {key!r} names no yieldpred node ({', '.join(known)}; "
@@ -236,6 +246,7 @@ def check_params_file(path: str, node_names: Collection[str]) -> None:
         params = section.get("ros__parameters") if isinstance(section, dict) else None
         if not isinstance(params, dict) or set(section) != {"ros__parameters"}:
             raise ConfigError(f"params file {path}: section {key!r} must hold one 'ros__parameters' mapping")
+    return doc
 
 
 def node_values_from_file(
@@ -246,15 +257,12 @@ def node_values_from_file(
     tools that run the node's code without the node (``evaluate --params``). ``every_name``:
     every parameter some node declares (a ``/**`` key of a neighbour is not an error; a name
     nobody declares is). One ConfigError sentence naming the file and the parameter."""
-    from yieldpred_ros.core.safe_load import load_yaml_file
-
-    check_params_file(path, node_names)
-    doc = load_yaml_file(path)
+    doc = _checked_params_doc(path, node_names)
     by_name = {sp.name: sp for sp in specs}
     values: dict[str, Value] = {sp.name: sp.default for sp in specs}
-    ranked = sorted(doc.items(), key=lambda kv: str(kv[0]).rstrip("/").rsplit("/", 1)[-1] == node)
-    for key, section in ranked:
-        mine = str(key).rstrip("/").rsplit("/", 1)[-1]
+    # the node's own section last: its keys outrank the /** ones, as in ROS
+    for key, section in sorted(doc.items(), key=lambda kv: _section_node(kv[0]) == node):
+        mine = _section_node(key)
         if mine not in ("*", "**", node):
             continue
         for name, value in section["ros__parameters"].items():

@@ -662,13 +662,17 @@ class TrajectoryPredictor:
 
     def _initial_accel(self, st: ApproachState) -> float:
         """The optimiser's initial acceleration (``PredictorConfig.initial_accel``)."""
-        how = self.config.initial_accel
+        return self._acceleration(st, st.accel_mps2, self.config.initial_accel)
+
+    def _acceleration(self, st: ApproachState, reported: float, how: str) -> float:
+        """``reported`` ("reported"), the vehicle's speed trend ("speed_trend") or their mean
+        ("blend"); ``reported`` where the history is too short for a trend."""
         if how == "reported":
-            return st.accel_mps2
+            return reported
         trend = self._speed_trend(st)
         if trend is None:
-            return st.accel_mps2
-        return trend if how == "speed_trend" else 0.5 * (trend + st.accel_mps2)
+            return reported
+        return trend if how == "speed_trend" else 0.5 * (trend + reported)
 
     def _speed_trend(self, st: ApproachState) -> float | None:
         """Least-squares slope of the vehicle's observed speeds over the ``accel_window_s`` up to
@@ -838,12 +842,10 @@ class TrajectoryPredictor:
             return s, lat, v, a  # a standing vehicle's "constant acceleration" would say it never moves
         n, dt = len(s), self.config.optimizer.dt_s
         v0 = max(st.speed_mps, 0.0)
-        a0 = st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0
         how = self.config.ca_blend_accel
-        if how == "speed_trend" or (how == "speed_trend_pass" and mode != Intention.STOP) or how == "blend":
-            trend = self._speed_trend(st)
-            if trend is not None:
-                a0 = 0.5 * (a0 + trend) if how == "blend" else trend
+        if how == "speed_trend_pass":
+            how = "reported" if mode == Intention.STOP else "speed_trend"
+        a0 = self._acceleration(st, st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0, how)
         if a0 > 0.0:  # constant acceleration would run on past any limit within 3 s
             limit = ap.speed_limit_mps if math.isfinite(ap.speed_limit_mps) else v0
             a0 = min(a0, max(max(v0, limit) - v0, 0.0) / (n * dt))
