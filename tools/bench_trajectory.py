@@ -12,7 +12,8 @@ Figures printed (and written as JSON with --out):
   * eval: rolling V-B ADE vs constant velocity on a test scene of a different seed;
   * uncertainty: what the per-point covariances add to that cycle at ``--vehicles`` (computing
     them for every point, building the PredictedTrajectoryArray with them, and the ellipse
-    markers), against the cycle and the message/marker building without them.
+    markers, both as the CDR bytes the node publishes), against the cycle and the
+    message/marker building without them.
 
 The README's Results section has the figures of the last ``make bench``. History on this kind of
 machine (warm median / vs IPOPT / 200-vehicle cycle): multiple-shooting sqpmethod + qrqp 0.83 ms
@@ -217,8 +218,6 @@ def bench_cycle(weights: TrajectoryWeights, n_vehicles: int, keep: list[Any] | N
 
 def bench_uncertainty(weights: TrajectoryWeights, n_vehicles: int, reps: int = 20) -> dict[str, Any]:
     """Extra cost of the position covariances per trajectory cycle (issue 15: <= 10 %)."""
-    from rclpy.serialization import serialize_message
-
     from yieldpred_ros import conversions
     from yieldpred_ros.core.trajectory.uncertainty import FitConfig, ResidualSet, fit_uncertainty
 
@@ -237,8 +236,6 @@ def bench_uncertainty(weights: TrajectoryWeights, n_vehicles: int, reps: int = 2
         FitConfig(min_predictions=10_000),
     )  # fmt: skip
     by_id = {s.vehicle_id: s for s in states}
-    types = conversions.rclpy_namespace()
-    markers = conversions.rclpy_marker_namespace()
 
     def median_ms(fn: Any) -> float:
         times = []
@@ -248,35 +245,17 @@ def bench_uncertainty(weights: TrajectoryWeights, n_vehicles: int, reps: int = 2
             times.append(time.perf_counter() - t0)
         return float(np.median(times) * 1e3)
 
-    def without_fields(stamp: float, preds: list[Any]) -> Any:
-        """The message as built before the covariance fields (their defaults left alone)."""
-        return types.PredictedTrajectoryArray(
-            header=conversions.header_to_msg(stamp, "map", types),
-            trajectories=[
-                types.PredictedTrajectory(
-                    vehicle_id=int(p.vehicle_id), mode=int(p.mode), probability=float(p.probability),
-                    driver_lambda=float(p.driver_lambda), time_step=float(p.dt_s), fallback=bool(p.fallback),
-                    status=str(p.status),
-                    points=[
-                        types.TrajectoryPoint(
-                            t=float(p.t_s[k]), x=float(p.x_m[k]), y=float(p.y_m[k]),
-                            distance_to_stop_bar=float(p.distance_to_stop_bar_m[k]),
-                            speed=float(p.speed_mps[k]), acceleration=float(p.accel_mps2[k]),
-                            heading=float(p.heading_rad[k]),
-                        )
-                        for k in range(len(p.t_s))
-                    ],
-                )
-                for p in preds
-            ],
-        )  # fmt: skip
-
+    # what the trajectory node does each cycle: the array and the markers built as CDR bytes
+    # (the covariance fields are NaN without a model); the markers in the steady state, the
+    # same vehicles drawn the cycle before
     with_cov = model.apply(trajs, by_id)
     compute = median_ms(lambda: model.apply(trajs, by_id))
-    msg_plain = median_ms(lambda: serialize_message(without_fields(1.0, trajs)))
-    msg_cov = median_ms(lambda: serialize_message(conversions.trajectories_to_msg(1.0, with_cov, types)))
-    mk_plain = median_ms(lambda: conversions.trajectory_markers_to_msg(1.0, trajs, markers))
-    mk_cov = median_ms(lambda: conversions.trajectory_markers_to_msg(1.0, with_cov, markers))
+    msg_plain = median_ms(lambda: conversions.trajectories_to_cdr(1.0, trajs))
+    msg_cov = median_ms(lambda: conversions.trajectories_to_cdr(1.0, with_cov))
+    _, shown_plain = conversions.trajectory_markers_update_cdr(0.5, trajs, set())
+    _, shown_cov = conversions.trajectory_markers_update_cdr(0.5, with_cov, set())
+    mk_plain = median_ms(lambda: conversions.trajectory_markers_update_cdr(1.0, trajs, shown_plain))
+    mk_cov = median_ms(lambda: conversions.trajectory_markers_update_cdr(1.0, with_cov, shown_cov))
     base = cycle["warm_cycle_ms"] + msg_plain + mk_plain
     extra = compute + (msg_cov - msg_plain) + (mk_cov - mk_plain)
     return {
@@ -373,6 +352,7 @@ def bench_compiled(weights: TrajectoryWeights, n_vehicles: int, cycles: int = 10
         "python_loop_cycle_ms_median": ms_p,
         "speedup_median_of_pairs": float(np.median(ratios)),
     }
+
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -185,11 +185,12 @@ class Reader:
 
 
 class Writer:
-    """Builds one CDR message front to back (padding is zeros)."""
+    """Builds one CDR message front to back (padding is zeros). ``position``: where the body
+    starts relative to the alignment origin, for a part of a message (no header then)."""
 
-    def __init__(self) -> None:
-        self._parts: list[bytes] = [CDR_LE_HEADER]
-        self._pos = 0
+    def __init__(self, position: int | None = None) -> None:
+        self._parts: list[bytes] = [CDR_LE_HEADER] if position is None else []
+        self._pos = 0 if position is None else position
 
     def _put(self, data: bytes, align: int) -> None:
         pad = _align(self._pos, align) - self._pos
@@ -211,8 +212,9 @@ class Writer:
 
     def string(self, text: str) -> None:
         data = text.encode("utf-8")
-        self.uint32(len(data) + 1)
-        self._put(data + b"\x00", 1)
+        pad = -self._pos % 4
+        self._parts.append(bytes(pad) + struct.pack("<I", len(data) + 1) + data + b"\x00")
+        self._pos += pad + len(data) + 5
 
     def pack(self, fmt: str, align: int, *values: object) -> None:
         """``struct.pack(fmt, *values)`` (little-endian ``fmt``, no padding inside), aligned."""
@@ -224,7 +226,8 @@ class Writer:
 
     def raw(self, data: bytes) -> None:
         """Bytes already laid out, padding included, for the current position."""
-        self._put(data, 1)
+        self._parts.append(data)
+        self._pos += len(data)
 
     def struct_array(self, fields: Fields, columns: Mapping[str, np.ndarray], count: int) -> None:
         """A sequence of ``count`` flat structs from one array (or scalar) per field."""
@@ -246,3 +249,153 @@ class Writer:
 
     def getvalue(self) -> bytes:
         return b"".join(self._parts)
+
+
+# --- whole messages of any type, from flat values ------------------------------------------
+
+#: numpy type code -> struct format character
+_STRUCT_CHARS: dict[str, str] = {
+    "?": "?", "u1": "B", "i1": "b", "<i2": "h", "<u2": "H", "<i4": "i", "<u4": "I",
+    "<i8": "q", "<u8": "Q", "<f4": "f", "<f8": "d",
+}  # fmt: skip
+
+
+class _Run:
+    """Consecutive primitives: one ``struct`` per start phase, padding included."""
+
+    def __init__(self, fields: Fields) -> None:
+        self.names = tuple(name for name, _ in fields)
+        self._codes = tuple(code for _, code in fields)
+        self._by_phase: dict[int, tuple[struct.Struct, int]] = {}
+
+    def packer(self, phase: int) -> tuple[struct.Struct, int]:
+        """(struct with the padding for a start ``phase`` bytes past an 8-byte boundary, size)."""
+        got = self._by_phase.get(phase)
+        if got is None:
+            fmt, pos = "<", phase
+            for code in self._codes:
+                size = np.dtype(code).itemsize
+                start = _align(pos, size)
+                fmt += "x" * (start - pos) + _STRUCT_CHARS[code]
+                pos = start + size
+            st = struct.Struct(fmt)
+            got = self._by_phase[phase] = (st, st.size)
+        return got
+
+
+class MessagePlan:
+    """Writes whole messages of one type from flat values, the wire layout taken from a rosbags
+    typestore's definition (what ``fields_of`` does for fixed-size elements, here for any type).
+
+    Values are keyed by the flattened field name (``header.stamp.sec``, ``pose.position.x``); a
+    missing one is written as its default (0, false, "", an empty sequence), so a caller names
+    only what it sets. A sequence of fixed-size messages takes a mapping of numpy columns (its
+    element's field names, missing ones 0), a sequence of primitives a numpy array, a sequence of
+    other messages a list of such value mappings. Fields after the last one given are written as
+    default bytes cached per start phase: a Marker with only its pose, scale and colour set costs
+    a few struct packs. The typestore does not carry a ``.msg`` file's default values (a
+    Quaternion's ``w 1``): ``defaults`` gives them, by the same flat names."""
+
+    def __init__(self, store: Any, typename: str, defaults: Mapping[str, Any] | None = None) -> None:
+        from rosbags.interfaces import Nodetype
+
+        self.typename = typename
+        ops: list[tuple[str, Any, Any]] = []
+        run: list[tuple[str, str]] = []
+
+        def close_run() -> None:
+            if run:
+                ops.append(("run", _Run(tuple(run)), None))
+                run.clear()
+
+        def walk(name: str, node: Any) -> None:
+            kind, desc = node
+            if kind == Nodetype.BASE and desc[0] == "string":
+                close_run()
+                ops.append(("string", name, None))
+            elif kind == Nodetype.BASE:
+                code = _BASE_CODES.get(desc[0])
+                if code is None:
+                    raise ValueError(f"{typename}: field {name} has the unsupported type {desc[0]}")
+                run.append((name, code))
+            elif kind == Nodetype.NAME:
+                for sub, child in store.get_msgdef(desc).fields:
+                    walk(f"{name}.{sub}" if name else sub, child)
+            elif kind == Nodetype.ARRAY:
+                inner, count = desc
+                for i in range(count):
+                    walk(f"{name}[{i}]", inner)
+            else:  # a sequence
+                close_run()
+                inner = desc[0]
+                if inner[0] == Nodetype.BASE and inner[1][0] != "string":
+                    ops.append(("primitives", name, _BASE_CODES[inner[1][0]]))
+                elif inner[0] == Nodetype.NAME:
+                    try:
+                        ops.append(("structs", name, fields_of(store, inner[1])))
+                    except ValueError:  # strings or sequences inside: message by message
+                        ops.append(("messages", name, MessagePlan(store, inner[1])))
+                else:
+                    raise ValueError(f"{typename}: field {name} is a sequence of strings (unsupported)")
+
+        for name, node in store.get_msgdef(typename).fields:
+            walk(name, node)
+        close_run()
+        self._ops = ops
+        #: flattened value name -> index of the op that writes it
+        self._op_of: dict[str, int] = {}
+        for i, (kind, what, _) in enumerate(ops):
+            for name in what.names if kind == "run" else (what,):
+                self._op_of[name] = i
+        unknown = sorted(set(defaults or {}) - set(self._op_of))
+        if unknown:
+            raise KeyError(f"{typename} has no field {unknown[0]}")
+        self._fill = dict(defaults or {})
+        self._end_of_keys: dict[tuple[str, ...], int] = {}
+        self._defaults: dict[tuple[int, int], bytes] = {}
+
+    def names(self) -> list[str]:
+        """Every value name this plan takes, in wire order."""
+        return list(self._op_of)
+
+    def encode(self, w: Writer, values: Mapping[str, Any]) -> None:
+        """Append one message with ``values`` to ``w`` (unknown names raise KeyError)."""
+        if self._fill:
+            values = {**self._fill, **values}
+        keys = tuple(values)
+        end = self._end_of_keys.get(keys)
+        if end is None:
+            end = 1 + max((self._op_of[k] for k in keys), default=-1)
+            self._end_of_keys[keys] = end
+        self._write(w, values, 0, end)
+        if end < len(self._ops):
+            phase = w.position % 8
+            tail = self._defaults.get((end, phase))
+            if tail is None:
+                part = Writer(position=phase)
+                self._write(part, self._fill, end, len(self._ops))
+                tail = self._defaults[(end, phase)] = b"".join(part._parts)
+            w.raw(tail)
+
+    def _write(self, w: Writer, values: Mapping[str, Any], start: int, end: int) -> None:
+        get = values.get
+        for kind, what, extra in self._ops[start:end]:
+            if kind == "run":
+                st, _size = what.packer(w.position % 8)
+                w.raw(st.pack(*[get(n, 0) for n in what.names]))
+            elif kind == "string":
+                w.string(get(what, ""))
+            elif kind == "primitives":
+                arr = np.asarray(get(what, ()), dtype=extra)
+                w.uint32(int(arr.shape[0]))
+                if arr.shape[0]:
+                    w.pack_raw(arr.tobytes(), arr.dtype.itemsize)
+            elif kind == "structs":
+                cols = get(what) or {}
+                count = len(next(iter(cols.values()))) if cols else 0
+                w.struct_array(extra, {n: cols.get(n, 0) for n, _ in extra}, count)
+            else:
+                items = get(what, ())
+                w.uint32(len(items))
+                for item in items:
+                    extra.encode(w, item)

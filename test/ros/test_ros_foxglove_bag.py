@@ -91,7 +91,7 @@ def test_run_record_bag_is_foxglove_ready_and_sigterm_shuts_down_cleanly(spawn, 
 
     store = yieldpred_typestore()
     last_status: dict[str, tuple[int, str]] = {}
-    n_checked = 0
+    n_checked = n_path_points = 0
     with Reader(bag) as reader:
         assert data_start <= reader.start_time and reader.end_time <= data_end + 10**9
         for conn, log_ns, raw in reader.messages():
@@ -101,11 +101,16 @@ def test_run_record_bag_is_foxglove_ready_and_sigterm_shuts_down_cleanly(spawn, 
             if conn.msgtype in STAMPED_TYPES:
                 assert log_ns == _stamp_ns(raw), f"{conn.topic}: log time is not the header stamp"
                 n_checked += 1
+            if conn.msgtype == "visualization_msgs/msg/MarkerArray":  # published as bytes
+                for m in store.deserialize_cdr(raw, conn.msgtype).markers:
+                    assert m.header.frame_id == "map" and m.ns, m
+                    n_path_points += len(m.points) if m.type == 4 else 0  # LINE_STRIP
             if conn.topic == topics.DIAGNOSTICS:
                 arr = store.deserialize_cdr(raw, conn.msgtype)
                 for st in arr.status:
                     last_status[st.name] = (int(st.level), st.message)
     assert n_checked > 100
+    assert n_path_points > 100
     nodes = {f"{NS}/perception_input", f"{NS}/intention", f"{NS}/trajectory"}
     assert nodes <= set(last_status), last_status
     for name in nodes:

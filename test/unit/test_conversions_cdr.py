@@ -250,3 +250,106 @@ def test_rclpy_reads_the_trajectory_bytes() -> None:
         rt.PredictedTrajectoryArray,
     )
     assert _same(back, ref)
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+def test_message_plan_writes_what_rosbags_serialises(frame_id: str) -> None:
+    """``cdr.MessagePlan`` (the markers' writer) against rosbags, byte for byte (both pad with
+    zeros): nested messages with strings, sequences of messages, of fixed-size structs and of
+    primitives, defaults for what is not given, and every alignment phase."""
+    T = STORE.types
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    head = Header(stamp=Time(sec=7, nanosec=9), frame_id=frame_id)
+    kv = T["diagnostic_msgs/msg/KeyValue"]
+    Status = T["diagnostic_msgs/msg/DiagnosticStatus"]
+    statuses = [
+        Status(level=1, name="n" * k, message="m", hardware_id="", values=[kv(key="a" * k, value="b")] * k)
+        for k in range(4)
+    ]
+    ref = STORE.serialize_cdr(
+        T["diagnostic_msgs/msg/DiagnosticArray"](header=head, status=statuses),
+        "diagnostic_msgs/msg/DiagnosticArray",
+    )
+    plan = cdr.MessagePlan(STORE, "diagnostic_msgs/msg/DiagnosticArray")
+    w = cdr.Writer()
+    flat_status = [
+        {
+            "level": s.level,
+            "name": s.name,
+            "message": s.message,
+            "values": [{"key": v.key, "value": v.value} for v in s.values],
+        }
+        for s in statuses
+    ]
+    plan.encode(
+        w,
+        {
+            "header.stamp.sec": 7,
+            "header.stamp.nanosec": 9,
+            "header.frame_id": frame_id,
+            "status": flat_status,
+        },
+    )
+    assert w.getvalue() == bytes(ref)
+
+    img = T["sensor_msgs/msg/CompressedImage"](header=head, format="png", data=np.arange(5, dtype=np.uint8))
+    ref = STORE.serialize_cdr(img, "sensor_msgs/msg/CompressedImage")
+    w = cdr.Writer()
+    cdr.MessagePlan(STORE, "sensor_msgs/msg/CompressedImage").encode(
+        w,
+        {
+            "header.frame_id": frame_id,
+            "header.stamp.sec": 7,
+            "header.stamp.nanosec": 9,
+            "format": "png",
+            "data": np.arange(5),
+        },
+    )
+    assert w.getvalue() == bytes(ref)
+
+    # a Marker: points and colours as columns, everything after them left to the defaults
+    Marker = T["visualization_msgs/msg/Marker"]
+    pts = [T["geometry_msgs/msg/Point"](x=float(i), y=-float(i), z=0.0) for i in range(3)]
+    cols = [T["std_msgs/msg/ColorRGBA"](r=0.5, g=0.25, b=0.0, a=1.0)] * 2
+    Pose, Quat, Point = (
+        T["geometry_msgs/msg/Pose"],
+        T["geometry_msgs/msg/Quaternion"],
+        T["geometry_msgs/msg/Point"],
+    )
+    Vec, Rgba, Dur = (
+        T["geometry_msgs/msg/Vector3"],
+        T["std_msgs/msg/ColorRGBA"],
+        T["builtin_interfaces/msg/Duration"],
+    )
+    Img, Mesh = T["sensor_msgs/msg/CompressedImage"], T["visualization_msgs/msg/MeshFile"]
+    none = np.zeros(0, np.uint8)
+    m = Marker(
+        header=head, ns="pass" + frame_id, id=3, type=4, action=0,
+        pose=Pose(position=Point(x=1.0, y=2.0, z=0.0), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=Vec(x=0.4, y=0.0, z=0.0), color=Rgba(r=0.1, g=0.8, b=0.2, a=0.5),
+        lifetime=Dur(sec=0, nanosec=0), frame_locked=False, points=pts, colors=cols, texture_resource="",
+        texture=Img(header=Header(stamp=Time(sec=0, nanosec=0), frame_id=""), format="", data=none),
+        uv_coordinates=[], text="", mesh_resource="", mesh_file=Mesh(filename="", data=none),
+        mesh_use_embedded_materials=False,
+    )  # fmt: skip
+    ref = STORE.serialize_cdr(
+        T["visualization_msgs/msg/MarkerArray"](markers=[m, m]), "visualization_msgs/msg/MarkerArray"
+    )
+    plan = cdr.MessagePlan(STORE, "visualization_msgs/msg/Marker", {"pose.orientation.w": 1.0})
+    values = {
+        "header.stamp.sec": 7, "header.stamp.nanosec": 9, "header.frame_id": frame_id,
+        "ns": "pass" + frame_id, "id": 3, "type": 4,
+        "pose.position.x": 1.0, "pose.position.y": 2.0, "scale.x": 0.4,
+        "color.r": 0.1, "color.g": 0.8, "color.b": 0.2, "color.a": 0.5,
+        "points": {"x": np.arange(3.0), "y": -np.arange(3.0)},
+        "colors": {"r": np.full(2, 0.5), "g": np.full(2, 0.25), "a": np.ones(2)},
+    }  # fmt: skip
+    w = cdr.Writer()
+    w.uint32(2)
+    plan.encode(w, values)
+    plan.encode(w, values)  # the second at the first's end: another phase for most frame ids
+    assert w.getvalue() == bytes(ref)
+    with pytest.raises(KeyError):
+        plan.encode(cdr.Writer(), {"no_such_field": 1})
+    with pytest.raises(KeyError):
+        cdr.MessagePlan(STORE, "visualization_msgs/msg/Marker", {"pose.w": 1.0})

@@ -27,8 +27,11 @@ from yieldpred_ros.conversions.markers import (
     ELLIPSE_LEVEL_CHI2,
     MODE_COLOURS,
     marker_keys,
+    marker_specs,
     rclpy_marker_namespace,
+    trajectory_markers_to_cdr,
     trajectory_markers_to_msg,
+    trajectory_markers_update_cdr,
 )
 from yieldpred_ros.conversions.messages import (
     MessageTypes,
@@ -72,6 +75,7 @@ __all__ = [
     "map_from_msg",
     "map_to_msg",
     "marker_keys",
+    "marker_specs",
     "rclpy_marker_namespace",
     "rclpy_namespace",
     "red_light_warnings_to_msg",
@@ -87,6 +91,8 @@ __all__ = [
     "trajectories_to_cdr",
     "trajectories_to_msg",
     "trajectory_counts_from_cdr",
+    "trajectory_markers_to_cdr",
     "trajectory_markers_to_msg",
+    "trajectory_markers_update_cdr",
     "typestore_namespace",
 ]

@@ -1,17 +1,19 @@
 """RViz / Foxglove markers of the predictions: a path per published mode, coloured by mode, and
 the 95 % position ellipses (``visualization_msgs/MarkerArray``)."""
 
-
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
-from yieldpred_ros.conversions.messages import time_to_msg
+from yieldpred_ros import cdr
 from yieldpred_ros.core.types import (
+    FloatArray,
+    IntArray,
     Intention,
     PredictedTrajectory,
 )
@@ -26,6 +28,73 @@ MODE_COLOURS: dict[Intention, tuple[float, float, float]] = {
 }
 
 
+#: one marker as flat field values (``cdr.MessagePlan`` names; ``points``: x, y columns)
+MarkerSpec = dict[str, Any]
+
+_ADD, _DELETE, _DELETEALL, _LINE_STRIP, _CYLINDER = 0, 2, 3, 4, 3
+"""visualization_msgs/Marker constants (checked against the message in the tests)."""
+
+
+def _alpha(prob: float) -> float:
+    return float(min(1.0, max(0.15, prob if math.isfinite(prob) else 0.15)))
+
+
+def marker_specs(
+    stamp_s: float,
+    predictions: Sequence[PredictedTrajectory],
+    frame_id: str = "map",
+    lifetime_s: float = 0.0,
+    line_width_m: float = 0.4,
+    deleted: Iterable[tuple[str, int]] = (),
+) -> list[MarkerSpec]:
+    """The markers of ``trajectory_markers_to_msg``/``_to_cdr`` as flat field values.
+
+    One LINE_STRIP per vehicle and mode (namespace ``pass``/``stop``, id = vehicle id), coloured
+    by mode, alpha by the mode's probability (floor 0.15 so an unlikely mode stays visible); a
+    strip starts at the first predicted point (trajectories do not repeat the current state).
+    With ``lifetime_s`` 0 (the default) a path stays until the next cycle replaces it, so a late
+    cycle does not make the paths flicker; the (namespace, id) pairs in ``deleted`` (paths of the
+    previous cycle that this one no longer has) get DELETE markers. An empty prediction set
+    gives a single DELETEALL. Then the 95 % ellipses (``_ellipse_specs``).
+    """
+    if not predictions:
+        return [{"header.frame_id": frame_id, "action": _DELETEALL}]
+    micros = round(stamp_s * 1e6)  # as messages.time_to_msg
+    sec, rem = divmod(micros, 1_000_000)
+    head = {
+        "header.stamp.sec": int(sec),
+        "header.stamp.nanosec": int(rem) * 1000,
+        "header.frame_id": frame_id,
+    }
+    l_sec, l_nsec = math.floor(lifetime_s), round((lifetime_s - math.floor(lifetime_s)) * 1e9)
+    life = {"lifetime.sec": int(l_sec), "lifetime.nanosec": int(min(l_nsec, 999_999_999))}
+    out: list[MarkerSpec] = []
+    for p in predictions:
+        r, g, b = MODE_COLOURS.get(p.mode, MODE_COLOURS[Intention.UNKNOWN])
+        x, y = np.asarray(p.x_m, dtype=np.float64), np.asarray(p.y_m, dtype=np.float64)
+        ok = np.isfinite(x) & np.isfinite(y)
+        out.append(
+            {
+                **head,
+                "ns": p.mode.name.lower(),
+                "id": int(p.vehicle_id) % 2**31,
+                "type": _LINE_STRIP,
+                "action": _ADD,
+                "pose.orientation.w": 1.0,
+                "scale.x": float(line_width_m),
+                "color.r": r,
+                "color.g": g,
+                "color.b": b,
+                "color.a": _alpha(float(p.probability)),
+                **life,
+                "points": {"x": x[ok], "y": y[ok]},
+            }
+        )
+    out += _ellipse_specs(predictions, head, life)
+    out += [{**head, "ns": ns, "id": int(mid), "action": _DELETE} for ns, mid in deleted]
+    return out
+
+
 def trajectory_markers_to_msg(
     stamp_s: float,
     predictions: Sequence[PredictedTrajectory],
@@ -35,60 +104,83 @@ def trajectory_markers_to_msg(
     line_width_m: float = 0.4,
     deleted: Iterable[tuple[str, int]] = (),
 ) -> Any:
-    """visualization_msgs/MarkerArray of the predicted paths, for RViz and Foxglove.
-
-    One LINE_STRIP per vehicle and mode (namespace ``pass``/``stop``, id = vehicle id), coloured
-    by mode, alpha by the mode's probability (floor 0.15 so an unlikely mode stays visible); a
-    strip starts at the first predicted point (trajectories do not repeat the current state).
-    With ``lifetime_s`` 0 (the default) a path stays until the next cycle replaces it, so a late
-    cycle does not make the paths flicker; the (namespace, id) pairs in ``deleted`` (paths of the
-    previous cycle that this one no longer has) get DELETE markers. An empty prediction set
-    gives a single DELETEALL. ``marker_types`` needs ``Marker``, ``MarkerArray``
-    and ``Point`` attributes of rclpy classes (``visualization_msgs.msg``/``geometry_msgs.msg``):
-    markers are built field by field, which rosbags classes do not allow.
-    """
+    """visualization_msgs/MarkerArray of the predicted paths and ellipses (``marker_specs``), as
+    rclpy objects. ``marker_types`` needs ``Marker``, ``MarkerArray`` and ``Point`` attributes
+    of rclpy classes (``visualization_msgs.msg``/``geometry_msgs.msg``). The node publishes
+    ``trajectory_markers_to_cdr``, the same message as bytes (~3 x faster to build)."""
     Marker, MarkerArray, Point = marker_types.Marker, marker_types.MarkerArray, marker_types.Point
     out = MarkerArray()
-    if not predictions:
-        m = Marker()
-        m.header.frame_id = frame_id
-        m.action = Marker.DELETEALL
-        out.markers = [m]
-        return out
-    stamp = time_to_msg(stamp_s, marker_types)
-    sec, nanosec = math.floor(lifetime_s), round((lifetime_s - math.floor(lifetime_s)) * 1e9)
     markers = []
-    for p in predictions:
+    for spec in marker_specs(stamp_s, predictions, frame_id, lifetime_s, line_width_m, deleted):
         m = Marker()
-        m.header.stamp = stamp
-        m.header.frame_id = frame_id
-        m.ns = p.mode.name.lower()
-        m.id = int(p.vehicle_id) % 2**31
-        m.type = Marker.LINE_STRIP
-        m.action = Marker.ADD
-        m.pose.orientation.w = 1.0
-        m.scale.x = float(line_width_m)
-        r, g, b = MODE_COLOURS.get(p.mode, MODE_COLOURS[Intention.UNKNOWN])
-        prob = float(p.probability)
-        m.color.r, m.color.g, m.color.b = r, g, b
-        m.color.a = float(min(1.0, max(0.15, prob if math.isfinite(prob) else 0.15)))
-        m.lifetime.sec, m.lifetime.nanosec = int(sec), int(min(nanosec, 999_999_999))
-        m.points = [
-            Point(x=float(x), y=float(y), z=0.0)
-            for x, y in zip(p.x_m, p.y_m, strict=True)
-            if math.isfinite(float(x)) and math.isfinite(float(y))
-        ]
-        markers.append(m)
-    life = (int(sec), int(min(nanosec, 999_999_999)))
-    markers += _ellipse_markers(predictions, Marker, stamp, frame_id, life)
-    for ns, mid in deleted:
-        m = Marker()
-        m.header.stamp = stamp
-        m.header.frame_id = frame_id
-        m.ns, m.id, m.action = ns, int(mid), Marker.DELETE
+        for name, value in spec.items():
+            if name == "points":
+                m.points = [
+                    Point(x=float(x), y=float(y), z=0.0) for x, y in zip(value["x"], value["y"], strict=True)
+                ]
+                continue
+            *path, leaf = name.split(".")
+            obj = m
+            for part in path:
+                obj = getattr(obj, part)
+            setattr(obj, leaf, value)
         markers.append(m)
     out.markers = markers
     return out
+
+
+@lru_cache(maxsize=1)
+def _marker_plan() -> cdr.MessagePlan:
+    from yieldpred_ros.typestore import yieldpred_typestore
+
+    # the one .msg default a Marker holds: geometry_msgs/Quaternion's w 1
+    return cdr.MessagePlan(
+        yieldpred_typestore(), "visualization_msgs/msg/Marker", {"pose.orientation.w": 1.0}
+    )
+
+
+def trajectory_markers_to_cdr(
+    stamp_s: float,
+    predictions: Sequence[PredictedTrajectory],
+    frame_id: str = "map",
+    lifetime_s: float = 0.0,
+    line_width_m: float = 0.4,
+    deleted: Iterable[tuple[str, int]] = (),
+) -> bytes:
+    """``trajectory_markers_to_msg`` serialised (the bytes rclpy would publish), without one
+    rclpy object per marker and point: the layout comes from the typestore's Marker definition
+    (``cdr.MessagePlan``)."""
+    return _encode(marker_specs(stamp_s, predictions, frame_id, lifetime_s, line_width_m, deleted))
+
+
+def trajectory_markers_update_cdr(
+    stamp_s: float,
+    predictions: Sequence[PredictedTrajectory],
+    shown_before: set[tuple[str, int]],
+    frame_id: str = "map",
+    line_width_m: float = 0.4,
+) -> tuple[bytes, set[tuple[str, int]]]:
+    """One cycle's markers for a publisher that keeps what it drew: (the serialised
+    MarkerArray with DELETE markers for what ``shown_before`` has and this cycle does not, the
+    (namespace, id) this cycle draws) — ``trajectory_markers_to_cdr`` with ``deleted`` from
+    ``marker_keys``, each ellipse computed once."""
+    specs = marker_specs(stamp_s, predictions, frame_id, line_width_m=line_width_m)
+    shown = {(sp["ns"], sp["id"]) for sp in specs if sp["action"] == _ADD}
+    if predictions:
+        head = {k: v for k, v in specs[0].items() if k.startswith("header.")}
+        specs += [
+            {**head, "ns": ns, "id": int(mid), "action": _DELETE} for ns, mid in sorted(shown_before - shown)
+        ]
+    return _encode(specs), shown
+
+
+def _encode(specs: Sequence[MarkerSpec]) -> bytes:
+    plan = _marker_plan()
+    w = cdr.Writer()
+    w.uint32(len(specs))
+    for spec in specs:
+        plan.encode(w, spec)
+    return w.getvalue()
 
 
 def marker_keys(predictions: Sequence[PredictedTrajectory]) -> set[tuple[str, int]]:
@@ -110,54 +202,75 @@ _Ellipse = tuple[str, int, int, float, float, float, float, float]
 
 def _ellipses(predictions: Sequence[PredictedTrajectory]) -> list[_Ellipse]:
     """(ns, id, prediction index, x, y, yaw, semi-major, semi-minor) of every 95 % ellipse:
-    namespace ``<mode>_ellipse_<horizon>s``, id the vehicle's, as the paths'."""
-    out = []
+    namespace ``<mode>_ellipse_<horizon>s``, id the vehicle's, as the paths'. The eigen-
+    decompositions of all predictions' chosen points at once (one numpy pass per cycle)."""
+    rows: list[tuple[int, int, float]] = []  # (prediction index, point index, horizon)
+    covs: list[FloatArray] = []
+    picks: dict[tuple[int, float, float], tuple[IntArray, FloatArray]] = {}
     for i, p in enumerate(predictions):
         cov = p.position_cov
         if cov is None or not len(p.t_s):
             continue
         t = np.asarray(p.t_s, dtype=np.float64)
-        want = ELLIPSE_EVERY_S * np.arange(1, math.floor(t[-1] / ELLIPSE_EVERY_S + 1e-6) + 1)
-        idx = np.clip(np.searchsorted(t, want - 1e-6), 0, len(t) - 1)
-        a, b, d = cov[idx, 0, 0], cov[idx, 0, 1], cov[idx, 1, 1]
-        mid, rad = 0.5 * (a + d), np.sqrt((0.5 * (a - d)) ** 2 + b * b)
-        major = np.sqrt(np.maximum(mid + rad, 0.0) * ELLIPSE_LEVEL_CHI2)
-        minor = np.sqrt(np.maximum(mid - rad, 0.0) * ELLIPSE_LEVEL_CHI2)
-        yaw = 0.5 * np.arctan2(2.0 * b, a - d)
-        for k, j in enumerate(idx):
-            x, y = float(p.x_m[j]), float(p.y_m[j])
-            if math.isfinite(x) and math.isfinite(y) and math.isfinite(float(major[k])):
-                ns = f"{p.mode.name.lower()}_ellipse_{want[k]:g}s"
-                vid = int(p.vehicle_id) % 2**31
-                out.append((ns, vid, i, x, y, float(yaw[k]), float(major[k]), float(minor[k])))
+        key = (len(t), float(t[0]), float(t[-1]))  # one horizon pattern for (almost) all
+        got = picks.get(key)
+        if got is None:
+            want = ELLIPSE_EVERY_S * np.arange(1, math.floor(t[-1] / ELLIPSE_EVERY_S + 1e-6) + 1)
+            got = picks[key] = (np.clip(np.searchsorted(t, want - 1e-6), 0, len(t) - 1), want)
+        idx, want = got
+        covs.append(np.asarray(cov, dtype=np.float64)[idx])
+        rows += [(i, int(j), float(h)) for j, h in zip(idx, want, strict=True)]
+    if not rows:
+        return []
+    c = np.concatenate(covs)
+    a, b, d = c[:, 0, 0], c[:, 0, 1], c[:, 1, 1]
+    mid, rad = 0.5 * (a + d), np.sqrt((0.5 * (a - d)) ** 2 + b * b)
+    major = np.sqrt(np.maximum(mid + rad, 0.0) * ELLIPSE_LEVEL_CHI2).tolist()
+    minor = np.sqrt(np.maximum(mid - rad, 0.0) * ELLIPSE_LEVEL_CHI2).tolist()
+    yaw = (0.5 * np.arctan2(2.0 * b, a - d)).tolist()
+    out = []
+    names: dict[tuple[Intention, float], str] = {}
+    for k, (i, j, h) in enumerate(rows):
+        p = predictions[i]
+        x, y = float(p.x_m[j]), float(p.y_m[j])
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(major[k]):
+            ns = names.get((p.mode, h))
+            if ns is None:
+                ns = names[(p.mode, h)] = f"{p.mode.name.lower()}_ellipse_{h:g}s"
+            out.append((ns, int(p.vehicle_id) % 2**31, i, x, y, yaw[k], major[k], minor[k]))
     return out
 
 
-def _ellipse_markers(
-    predictions: Sequence[PredictedTrajectory],
-    Marker: Any,
-    stamp: Any,
-    frame_id: str,
-    lifetime: tuple[int, int],
-) -> list[Any]:
+def _ellipse_specs(
+    predictions: Sequence[PredictedTrajectory], head: MarkerSpec, life: MarkerSpec
+) -> list[MarkerSpec]:
     """A flat CYLINDER per ellipse (RViz and Foxglove draw a cylinder with unequal x/y scale
     as an elliptic disc), the path's colour at a third of its alpha."""
-    out = []
+    out: list[MarkerSpec] = []
     for ns, mid, i, x, y, yaw, major, minor in _ellipses(predictions):
         p = predictions[i]
-        m = Marker()
-        m.header.stamp = stamp
-        m.header.frame_id = frame_id
-        m.ns, m.id, m.type, m.action = ns, mid, Marker.CYLINDER, Marker.ADD
-        m.pose.position.x, m.pose.position.y = x, y
-        m.pose.orientation.z, m.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-        m.scale.x, m.scale.y, m.scale.z = max(2.0 * major, 1e-3), max(2.0 * minor, 1e-3), 0.05
         r, g, b = MODE_COLOURS.get(p.mode, MODE_COLOURS[Intention.UNKNOWN])
-        prob = float(p.probability)
-        m.color.r, m.color.g, m.color.b = r, g, b
-        m.color.a = float(min(1.0, max(0.15, prob if math.isfinite(prob) else 0.15))) / 3.0
-        m.lifetime.sec, m.lifetime.nanosec = lifetime
-        out.append(m)
+        out.append(
+            {
+                **head,
+                "ns": ns,
+                "id": mid,
+                "type": _CYLINDER,
+                "action": _ADD,
+                "pose.position.x": x,
+                "pose.position.y": y,
+                "pose.orientation.z": math.sin(yaw / 2.0),
+                "pose.orientation.w": math.cos(yaw / 2.0),
+                "scale.x": max(2.0 * major, 1e-3),
+                "scale.y": max(2.0 * minor, 1e-3),
+                "scale.z": 0.05,
+                "color.r": r,
+                "color.g": g,
+                "color.b": b,
+                "color.a": _alpha(float(p.probability)) / 3.0,
+                **life,
+            }
+        )
     return out
 
 

@@ -408,25 +408,21 @@ class TrajectoryNode(YieldpredNode):
         t_pub = time.perf_counter()
         self._pub.publish(conversions.trajectories_to_cdr(now_s, predictions, frame_id))
         # Autoware's objects and the markers only while someone listens (a CAV, RViz, a
-        # recorder): at 200 vehicles they are ~60 ms of building per cycle
+        # recorder): building them is work no one needs otherwise
         if self._objects_pub is not None and self._objects_pub.get_subscription_count() > 0:
             self._objects_pub.publish(
                 awc.predicted_objects_to_cdr(now_s, states, predictions, frame_id, self.get_namespace())
             )
         self._publish_warnings(now_s, states, predictions, by_vehicle, frame_id)
         if self._marker_pub.get_subscription_count() > 0:
-            shown = conversions.marker_keys(predictions)
-            self._marker_pub.publish(
-                conversions.trajectory_markers_to_msg(
-                    now_s,
-                    predictions,
-                    self._markers,
-                    frame_id,
-                    line_width_m=float(self._params.values["marker_line_width_m"]),
-                    deleted=sorted(self._shown_markers - shown),
-                )
+            data, self._shown_markers = conversions.trajectory_markers_update_cdr(
+                now_s,
+                predictions,
+                self._shown_markers,
+                frame_id,
+                line_width_m=float(self._params.values["marker_line_width_m"]),
             )
-            self._shown_markers = shown
+            self._marker_pub.publish(data)
         self._diag.cycle("trajectory", elapsed)
         publish_s = time.perf_counter() - t_pub
         self._diag.gauge("publishing last cycle [ms]", round(publish_s * 1e3, 1))
