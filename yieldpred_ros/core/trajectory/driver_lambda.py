@@ -65,6 +65,7 @@ class DriverLambdaTracker:
         self._lam: dict[int, float] = {}
         self._last_update: dict[int, float] = {}
         self._last_seen: dict[int, float] = {}
+        self._columns: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
 
     def __len__(self) -> int:
         return len(self._hist)
@@ -77,9 +78,28 @@ class DriverLambdaTracker:
         while h and h[0].stamp_s < state.stamp_s - self.config.history_s - 1e-6:
             h.popleft()
         self._last_seen[state.vehicle_id] = state.stamp_s
+        self._columns.pop(state.vehicle_id, None)
 
     def history(self, vehicle_id: int) -> list[ApproachState]:
         return list(self._hist.get(vehicle_id, ()))
+
+    def columns(self, vehicle_id: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(stamps, speeds, rear-bumper s) of the vehicle's history, oldest first, built once
+        per observation (a cycle reads them for the reference speed, the speed trend and as a
+        follower's observed leader). Read-only: shared by every caller until the next one."""
+        got = self._columns.get(vehicle_id)
+        if got is None:
+            hist = self._hist.get(vehicle_id, ())
+            n = len(hist)
+            t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=n)
+            v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=n)
+            rear = np.fromiter(
+                (-h.distance_to_stop_bar_m - h.length_m for h in hist), dtype=np.float64, count=n
+            )
+            for a in (t, v, rear):
+                a.flags.writeable = False
+            got = self._columns[vehicle_id] = (t, v, rear)
+        return got
 
     def value(self, vehicle_id: int) -> float:
         return self._lam.get(vehicle_id, self.config.initial)
@@ -145,6 +165,7 @@ class DriverLambdaTracker:
         gone = [v for v, t in self._last_seen.items() if now_s - t > self.config.expiry_s]
         for v in gone:
             self._hist.pop(v, None)
+            self._columns.pop(v, None)
             self._lam.pop(v, None)
             self._last_update.pop(v, None)
             self._last_seen.pop(v, None)

@@ -568,6 +568,7 @@ class TrajectoryOptimizer:
             status = f"condensed: {exc}"
         else:
             status = sol.status
+        first = sol
         if (sol is None or not sol.success) and self.config.solver.fallback_nlp:
             values = (inp.x0, inp.y0, inp.v0, inp.a0, inp.psi0, inp.v_lim)
             if all(math.isfinite(x) for x in values):
@@ -578,6 +579,8 @@ class TrajectoryOptimizer:
                 status = sol.status if sol.success else f"{status}; sqpmethod: {retry.status}"
         if sol is None:
             return self._failed(inp, status, time.perf_counter() - t0)
+        if sol.success and sol is first:  # as the fast path made it (timed from ~1 us later)
+            return sol
         return replace(
             sol, status=status if not sol.success else sol.status, solve_time_s=time.perf_counter() - t0
         )
@@ -778,7 +781,7 @@ class TrajectoryOptimizer:
             (primal, lam_g_lon, lam_x_lon), (lat_primal.reshape(-1), np.zeros(n), lat_lam.reshape(-1))
         )
         # finite states and (validated, finite) weights give a finite objective
-        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi)))
+        finite = bool(np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(psi).all())
         return _solution(
             (x, y, v, a, psi), (lat.ok, lat.status), (lon.ok, lon.status), finite,
             lat.iterations + lon.iterations, dt, warm_out, lambda: self.full_cost(traj, inp),
@@ -821,7 +824,7 @@ class TrajectoryOptimizer:
         lon_ok = gn_status(int(info[3]), int(info[4]))
         warm_out = WarmStart((primal, lam_g, lam_x), (lat_primal, np.zeros(n), lat_lam))
         traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
-        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(psi)))
+        finite = bool(np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(psi).all())
         return _solution(
             (x, y, v, a, psi), lat_ok, lon_ok, finite, int(info[2] + info[5]), time.perf_counter() - t0,
             warm_out, lambda: self.full_cost(traj, inp),

@@ -631,10 +631,15 @@ class TrajectoryPredictor:
         lead: FloatArray | None,
         slot: QueueSlot,
         now_s: float,
+        v_ref: float | None = None,
     ) -> ProblemInput:
+        """One solve's input; ``v_ref``: the PASS mode's speed target when the caller has it
+        (None: from the vehicle's history up to ``st``)."""
         n, dt = self.config.optimizer.horizon_steps, self.config.optimizer.dt_s
         stop = mode == Intention.STOP
-        v_lim = st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.6
+        v_lim = self._v_lim(st)
+        if v_ref is None and not stop:
+            v_ref = self._reference_speed(st, v_lim)
         return ProblemInput(
             x0=-st.distance_to_stop_bar_m,
             y0=st.lateral_offset_m,
@@ -647,8 +652,12 @@ class TrajectoryPredictor:
             x_queue=slot.x_queue_m if stop else 0.0,
             i_launch=launch_step(slot.t_launch_s, st.stamp_s, n, dt) if stop else 0,
             cap=stop,
-            v_ref=math.nan if stop else self._reference_speed(st, v_lim),
+            v_ref=math.nan if stop or v_ref is None else v_ref,
         )
+
+    @staticmethod
+    def _v_lim(st: ApproachState) -> float:
+        return st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.6
 
     def _reference_speed(self, st: ApproachState, v_lim: float, at_s: float | None = None) -> float:
         """The PASS mode's speed target from the vehicle's observed history up to ``at_s``
@@ -682,9 +691,7 @@ class TrajectoryPredictor:
 
     def _history_arrays(self, vehicle_id: int) -> tuple[FloatArray, FloatArray]:
         """Stamps and speeds of the vehicle's observed history, oldest first."""
-        hist = self.lambdas.history(vehicle_id)
-        t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=len(hist))
-        v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=len(hist))
+        t, v, _rear = self.lambdas.columns(vehicle_id)
         return t, v
 
     def _candidate_fn(self, mode: Intention, now_s: float):  # type: ignore[no-untyped-def]
@@ -700,25 +707,24 @@ class TrajectoryPredictor:
                 return None
             lead = None
             if start.has_leader:
-                hist = self.lambdas.history(start.leader_id)
+                ht, hv, hs = self.lambdas.columns(start.leader_id)
                 t_pts = start.stamp_s + dt * np.arange(1, n + 1)
-                if hist:
-                    ht = np.array([h.stamp_s for h in hist])
-                    hs = np.array([-h.distance_to_stop_bar_m - h.length_m for h in hist])
+                if len(ht):
                     known = t_pts <= ht[-1] + 1e-6
                     s_known = np.interp(t_pts[known], ht, hs)
-                    lead = extend_to_horizon(s_known, hist[-1].speed_mps, n, dt) if len(s_known) else None
+                    lead = extend_to_horizon(s_known, float(hv[-1]), n, dt) if len(s_known) else None
                 if lead is None and math.isfinite(start.gap_m):
                     v_l = start.leader_speed_mps if math.isfinite(start.leader_speed_mps) else start.speed_mps
                     rear0 = -start.distance_to_stop_bar_m + start.gap_m
                     lead = np.asarray(rear0 + max(v_l, 0.0) * (t_pts - start.stamp_s), dtype=np.float64)
             slot = queue_slot(start, None, None, red_end_time(start, self.config.queue), self.config.queue)
-            inp = self._problem(start, mode, lam, lead, slot, start.stamp_s)
+            v_ref = None
             if mode == Intention.PASS and self._reference.kind != "limit":
                 # lambda is chosen for the target the next prediction uses: the one seen now
                 if not v_ref_now:
-                    v_ref_now.append(self._reference_speed(start, inp.v_lim, now_s))
-                inp = replace(inp, v_ref=v_ref_now[0])
+                    v_ref_now.append(self._reference_speed(start, self._v_lim(start), now_s))
+                v_ref = v_ref_now[0]
+            inp = self._problem(start, mode, lam, lead, slot, start.stamp_s, v_ref)
             if self._standing(inp):
                 return np.full(len(stamps), inp.x0), np.full(len(stamps), inp.y0)
             warm = chain[-1] if chain else self._past_warm(start.vehicle_id, mode, start.stamp_s)
@@ -806,7 +812,7 @@ class TrajectoryPredictor:
         n, dt = len(s), self.config.optimizer.dt_s
         half = st.length_m / 2.0
         sc, lc = s - half * np.cos(psi), lat - half * np.sin(psi)
-        xy = np.array([ap.to_map(float(a_), float(b_)) for a_, b_ in zip(sc, lc, strict=True)]).reshape(n, 2)
+        x_m, y_m = ap.to_map_array(np.asarray(sc, dtype=np.float64), np.asarray(lc, dtype=np.float64))
         return PredictedTrajectory(
             vehicle_id=st.vehicle_id,
             stamp_s=now_s,
@@ -815,8 +821,8 @@ class TrajectoryPredictor:
             driver_lambda=float(lam),
             dt_s=dt,
             t_s=(st.stamp_s - now_s) + dt * np.arange(1, n + 1, dtype=np.float64),
-            x_m=xy[:, 0],
-            y_m=xy[:, 1],
+            x_m=x_m,
+            y_m=y_m,
             distance_to_stop_bar_m=-s,
             speed_mps=v,
             accel_mps2=a,
