@@ -291,3 +291,48 @@ def test_traj_compiled_gauss_newton_matches_python_loop() -> None:
             assert a.success == b.success and a.status == b.status and a.iterations == b.iterations
             for f in ("x", "y", "v", "a", "psi"):
                 np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=0, atol=1e-12)
+
+
+def test_traj_stop_cap_rows_only_where_the_cap_is_reachable(fast: TrajectoryOptimizer) -> None:
+    """A STOP solve gets a cap row and a slack only for points that the fastest feasible motion
+    can bring to the cap: none far from the slot, some near it; the optimum is the one the
+    uncondensed NLP (every cap row present) finds, and the cap holds."""
+    from yieldpred_ros.core.trajectory.condensed import lon_setup
+    from yieldpred_ros.core.trajectory.optimizer import NO_CAP_M
+
+    ms = TrajectoryOptimizer(OptimizerConfig(solver=SolverSettings(method="sqpmethod")))
+    cfg = fast.config
+    n = cfg.horizon_steps
+    kept = {}
+    for x0, v0, a0 in [
+        (-120.0, 12.0, 0.0),
+        (-60.0, 14.0, 1.0),
+        (-30.0, 12.0, -1.0),
+        (-12.0, 8.0, -2.0),
+        (-4.0, 3.0, -1.5),
+    ]:
+        inp = ProblemInput(x0, 0.0, v0, a0, 0.0, 15.6, W_STOP, None, -2.0, n, True)
+        cap = np.full(n, NO_CAP_M)
+        cap[:] = inp.x_queue
+        lim = np.array(
+            [
+                cfg.jerk_regulariser,
+                cfg.cap_penalty,
+                cfg.a_min_mps2,
+                cfg.a_max_mps2,
+                cfg.jerk_max_mps3,
+                NO_CAP_M,
+            ]
+        )
+        a_f = feasible_initial_accel(v0, a0, cfg)
+        out = lon_setup(
+            x0, v0, a_f, 15.6, W_STOP, 0.0, np.zeros(n), np.ones(n), cap, -2.0, cfg.dt_s,
+            speed_ceiling(v0, a_f, 15.6, cfg), fast._Ma, fast._Mv, fast._ShMv, fast._MvtMv, lim,
+        )  # fmt: skip
+        kept[x0] = len(out[-1])
+        a, b = fast.solve(inp), ms.solve(inp)
+        assert a.success and b.success, (x0, a.status, b.status)
+        assert abs(a.objective - b.objective) <= 1e-4 * max(abs(b.objective), 1e-6), x0
+        assert np.all(a.x <= inp.x_queue + 0.05), x0
+    assert kept[-120.0] == 0  # 3 s at the ceiling end ~70 m short of the slot
+    assert 0 < kept[-30.0] < n and kept[-4.0] > 0

@@ -239,6 +239,7 @@ def lon_setup(
     cap: FloatArray,
     x_queue: float,
     tau: float,
+    v_ceiling: float,
     Ma: FloatArray,
     Mv: FloatArray,
     ShMv: FloatArray,
@@ -250,8 +251,12 @@ def lon_setup(
 ]:  # fmt: skip
     """The longitudinal QP part in z = (jerk, slack of the capped points), see module docstring.
 
-    ``limits`` = (jerk regulariser, cap penalty, a_min, a_max, jerk_max, no-cap value).
-    Returns Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv and the capped points' indices.
+    ``limits`` = (jerk regulariser, cap penalty, a_min, a_max, jerk_max, no-cap value); the
+    speed rows are ``v <= v_ceiling``. Returns Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv and
+    the indices of the capped points that get a cap row and a slack: those that the fastest
+    feasible motion (acceleration and jerk bounds, the ceiling) can bring to their cap. The
+    others' rows could never be active, so leaving them out changes no optimum; a STOP solve
+    far from its queue slot is then the size of a PASS one (30 instead of 60 variables).
     """
     n = psi.shape[0]
     cj, cs = limits[0] / n, limits[1] / n
@@ -259,7 +264,16 @@ def lon_setup(
     c = np.empty(n)
     c[0] = math.cos(psi0)
     c[1:] = np.cos(psi[:-1])
-    idx = np.nonzero(cap < no_cap)[0]
+    # upper bound of x at points 1..N over every feasible jerk sequence (x_k = x_k-1 + tau c v_k-1,
+    # v_k = v_k-1 + tau a_k-1, a_k <= min(a_max, a0 + k tau jm), v_k <= v_ceiling from point 2)
+    x_hi = np.empty(n)
+    xu, vu, au = x0, v0, a0
+    for i in range(n):
+        xu += tau * max(c[i], 0.0) * max(vu, 0.0)
+        x_hi[i] = xu
+        vu = vu + tau * au if i == 0 else min(vu + tau * au, max(v_ceiling, 0.0))
+        au = min(a_max, a0 + (i + 1) * tau * jm)
+    idx = np.nonzero((cap < no_cap) & (x_hi >= cap - 1e-3))[0]
     K = idx.shape[0]
     nz = n + K
     Mx = np.empty((n, n))
@@ -306,7 +320,7 @@ def lon_setup(
     lba = np.empty(2 * n + K)
     uba = np.empty(2 * n + K)
     lba[:n] = -bv
-    uba[:n] = inf
+    uba[:n] = v_ceiling - bv
     lba[n : 2 * n] = a_min - a0
     uba[n : 2 * n] = a_max - a0
     for k in range(K):
@@ -771,9 +785,8 @@ def solve_condensed_k(
     psi = psi0 + Ml @ omega
     # 2. longitudinal
     Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx = lon_setup(
-        x0, v0, a0, v_lim, w, psi0, psi, mask, cap, x_queue, tau, Ma, Mv, ShMv, MvtMv, limits
+        x0, v0, a0, v_lim, w, psi0, psi, mask, cap, x_queue, tau, v_ceiling, Ma, Mv, ShMv, MvtMv, limits
     )
-    uba[:n] = v_ceiling - bv
     s3 = math.sqrt(w[2] / n) * has
     K = idx.shape[0]
     if lon_warm:

@@ -736,9 +736,8 @@ class TrajectoryOptimizer:
         Ma, Mv = self._Ma, self._Mv
         Q, q, lin, A, lba, uba, lbx, ubx, Mx, bx, bv, idx = lon_setup(
             float(inp.x0), v0, a0, float(inp.v_target), w, psi0, psi, mask, cap, float(inp.x_queue), tau,
-            Ma, Mv, self._ShMv, self._MvtMv, self._limits,
+            speed_ceiling(v0, a0, float(inp.v_lim), cfg), Ma, Mv, self._ShMv, self._MvtMv, self._limits,
         )  # fmt: skip
-        uba[:n] = speed_ceiling(v0, a0, float(inp.v_lim), cfg) - bv  # rows :n are v = bv + Mv z
         s3 = math.sqrt(w[2] / n) * has
         if lon_w is not None:
             j0 = lon_w[0][0 :: self.LON_W].copy()
