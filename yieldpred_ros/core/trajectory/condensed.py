@@ -98,6 +98,12 @@ def single_threaded_blas() -> Iterator[None]:
 _BLAS_DEPTH = [0]  # nesting depth of single_threaded_blas (the limit is set by the outermost)
 
 
+def blas_single_threaded() -> bool:
+    """Whether a ``single_threaded_blas`` block is open (a caller inside one need not enter
+    another: even a nested entry costs a generator's ~2 us)."""
+    return _BLAS_DEPTH[0] > 0
+
+
 @dataclass(frozen=True)
 class QpResult:
     z: FloatArray
@@ -830,6 +836,74 @@ def solve_condensed_k(
     return (
         x, y, v, a, psi, jerk, omega, slack, primal, lam_g, lam_x, lat_primal.reshape(-1),
         lat_lam.reshape(-1), info,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def solve_problem_k(
+    x0: float,
+    y0: float,
+    v0: float,
+    a0: float,
+    psi0: float,
+    v_lim: float,
+    w: FloatArray,
+    x_queue: float,
+    tau: float,
+    v_ceiling: float,
+    lead_rear: FloatArray,
+    no_leader: float,
+    i_launch: int,
+    capped: bool,
+    jerk_step: float,
+    lat_warm: bool,
+    lat_primal0: FloatArray,
+    lat_lam0: FloatArray,
+    lon_warm: bool,
+    lon_primal0: FloatArray,
+    lon_lam_g0: FloatArray,
+    lon_lam_x0: FloatArray,
+    Ml: FloatArray,
+    MltMl: FloatArray,
+    Ml_sum: FloatArray,
+    lat_limits: FloatArray,
+    Ma: FloatArray,
+    Mv: FloatArray,
+    ShMv: FloatArray,
+    MvtMv: FloatArray,
+    limits: FloatArray,
+    feat: FloatArray,
+    max_iter: int,
+    tol: float,
+    settings: FloatArray,
+) -> tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, IntArray,
+]:  # fmt: skip
+    """``solve_condensed_k`` from a ProblemInput's own terms: the leader (an empty
+    ``lead_rear``: none, the rear at ``no_leader``), the f6 mask and the cap before launch
+    (``i_launch``, ``capped``, ``x_queue``), ``a0`` released at the jerk bound (``jerk_step`` =
+    jerk_max x tau) and the lateral problem's fixed accelerations (the warm start's, else the
+    released ones) are built here instead of in Python (a few us of numpy each per solve)."""
+    n = Ml.shape[0]
+    has = 1.0 if lead_rear.shape[0] > 0 else 0.0
+    lead = lead_rear.copy() if lead_rear.shape[0] > 0 else np.full(n, no_leader)
+    k = max(0, min(n, i_launch))
+    mask = np.zeros(n)
+    cap = np.full(n, limits[5])
+    for i in range(k):
+        mask[i] = 1.0
+        if capped:
+            cap[i] = x_queue
+    sign = 1.0 if a0 >= 0.0 else -1.0  # math.copysign(1.0, a0) for the a0 this can be
+    a_rel = np.empty(n)
+    for i in range(n):
+        a_rel[i] = sign * max(abs(a0) - jerk_step * (i + 1), 0.0)
+    a_fix = lon_primal0.reshape((n, 5))[:, 3].copy() if lon_warm else a_rel
+    return solve_condensed_k(
+        x0, y0, v0, a0, psi0, v_lim, w, x_queue, tau, v_ceiling, has, lead, mask, cap, a_fix, a_rel,
+        lat_warm, lat_primal0, lat_lam0, lon_warm, lon_primal0, lon_lam_g0, lon_lam_x0,
+        Ml, MltMl, Ml_sum, lat_limits, Ma, Mv, ShMv, MvtMv, limits, feat, max_iter, tol, settings,
     )  # fmt: skip
 
 

@@ -52,11 +52,13 @@ import casadi as ca
 import numpy as np
 
 from yieldpred_ros.core.errors import ConfigError
+from yieldpred_ros.core.trajectory import kernels
 from yieldpred_ros.core.trajectory.condensed import (
     COMPILED_GN,
     DenseQp,
     LatResidual,
     LonResidual,
+    blas_single_threaded,
     compiled_settings,
     daqp_compiled_available,
     gauss_newton,
@@ -65,7 +67,7 @@ from yieldpred_ros.core.trajectory.condensed import (
     lon_finish,
     lon_setup,
     single_threaded_blas,
-    solve_condensed_k,
+    solve_problem_k,
 )
 from yieldpred_ros.core.trajectory.features import (
     NO_LEADER_REAR_M,
@@ -73,6 +75,7 @@ from yieldpred_ros.core.trajectory.features import (
     feature_residuals,
     feature_values,
 )
+from yieldpred_ros.core.trajectory.kernels import shift_warm_k
 from yieldpred_ros.core.types import FloatArray
 
 #: Cap used where the stop-position constraint is inactive [m].
@@ -228,16 +231,6 @@ class ProblemInput:
         return self.v_ref if math.isfinite(self.v_ref) else self.v_lim
 
 
-def _shift_stages(vec: FloatArray, n: int, steps: int) -> FloatArray:
-    """Drop the first ``steps`` of ``n`` equal stage blocks and repeat the last one."""
-    out = vec.reshape(n, -1).copy()
-    k = min(max(steps, 0), n - 1)
-    if k:
-        out[: n - k] = out[k:]
-        out[n - k :] = out[n - 1]
-    return out.reshape(-1)
-
-
 @dataclass(frozen=True)
 class WarmStart:
     """Primal and dual values of both sub-problems, for the next solve of the same vehicle."""
@@ -251,10 +244,10 @@ class WarmStart:
         """Shift by ``steps`` points (time moved on), repeating the last stage."""
         if steps <= 0:
             return self
-        return WarmStart(
-            tuple(_shift_stages(v, n, steps) for v in self.lon),  # type: ignore[arg-type]
-            tuple(_shift_stages(v, n, steps) for v in self.lat),  # type: ignore[arg-type]
-        )
+        c = np.ascontiguousarray
+        (l0, l1, l2), (t0, t1, t2) = self.lon, self.lat
+        a, b, d, e, f, g = shift_warm_k(c(l0), c(l1), c(l2), c(t0), c(t1), c(t2), n, int(steps))
+        return WarmStart((a, b, d), (e, f, g))
 
 
 @dataclass(frozen=True)
@@ -562,8 +555,11 @@ class TrajectoryOptimizer:
         t0 = time.perf_counter()
         sol: Solution | None = None
         try:
-            with single_threaded_blas():
+            if blas_single_threaded():
                 sol = self._solve_condensed(inp, warm)
+            else:
+                with single_threaded_blas():
+                    sol = self._solve_condensed(inp, warm)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
             status = f"condensed: {exc}"
         else:
@@ -800,21 +796,19 @@ class TrajectoryOptimizer:
         """``_solve_condensed`` as one compiled call (``solve_condensed_k``); the same steps."""
         cfg, n, tau = self.config, self.n, self.config.dt_s
         st_cfg = cfg.solver
-        a_rel = _released_accel(a0, n, cfg)
-        a_fix = lon_w[0].reshape(n, self.LON_W)[:, 3].copy() if lon_w is not None else a_rel
-        has, lead = self._lead(inp)
-        mask, cap = self._mask_cap(inp)
         e = self._empty
         c = np.ascontiguousarray  # one compiled specialisation, whatever layout a warm start has
-        lon0 = tuple(c(u, dtype=np.float64) for u in lon_w) if lon_w is not None else (e, e, e)
-        lat0 = tuple(c(u, dtype=np.float64) for u in lat_w) if lat_w is not None else (e, e, e)
-        out = solve_condensed_k(
+        f8 = np.float64
+        lon0 = (e, e, e) if lon_w is None else tuple(c(u, dtype=f8) for u in lon_w)
+        lat0 = (e, e) if lat_w is None else (c(lat_w[0], dtype=f8), c(lat_w[2], dtype=f8))
+        lead = e if inp.lead_rear is None else c(inp.lead_rear, dtype=f8)
+        out = solve_problem_k(
             float(inp.x0), float(inp.y0), v0, a0, psi0, float(inp.v_target), w, float(inp.x_queue), tau,
-            speed_ceiling(v0, a0, float(inp.v_lim), cfg), has, lead, mask, cap, a_fix, a_rel,
-            lat_w is not None, lat0[0], lat0[2], lon_w is not None, lon0[0], lon0[1], lon0[2],
-            self._Ml, self._MltMl, self._Ml_sum, self._lat_limits, self._Ma, self._Mv, self._ShMv,
-            self._MvtMv, self._limits, self._feat, int(st_cfg.max_iter), float(st_cfg.tol),
-            compiled_settings(),
+            speed_ceiling(v0, a0, float(inp.v_lim), cfg), lead, NO_LEADER_REAR_M, int(inp.i_launch),
+            bool(inp.cap), cfg.jerk_max_mps3 * tau, lat_w is not None, lat0[0], lat0[1], lon_w is not None,
+            lon0[0], lon0[1], lon0[2], self._Ml, self._MltMl, self._Ml_sum, self._lat_limits, self._Ma,
+            self._Mv, self._ShMv, self._MvtMv, self._limits, self._feat, int(st_cfg.max_iter),
+            float(st_cfg.tol), compiled_settings(),
         )  # fmt: skip
         x, y, v, a, psi, jerk, omega, slack, primal, lam_g, lam_x, lat_primal, lat_lam, info = out
         self.qp.n_solved += int(info[6])
@@ -843,6 +837,7 @@ def warm_up() -> None:
     if _COMPILED[0]:
         return
     _COMPILED[0] = True
+    kernels.warm_up()
     opt = TrajectoryOptimizer(OptimizerConfig(horizon_steps=5))
     w = np.ones(6)
     lead = np.arange(1.0, 6.0) + 10.0

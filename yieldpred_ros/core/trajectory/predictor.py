@@ -28,9 +28,10 @@ import numpy as np
 from yieldpred_ros.core.geometry import Approach, IntersectionMap
 from yieldpred_ros.core.modes import Modes, intention_modes, with_cannot_stop
 from yieldpred_ros.core.red_light import RedLightParams, applicable, p_no_stop
-from yieldpred_ros.core.trajectory.baseline import constant_acceleration, constant_velocity
+from yieldpred_ros.core.trajectory.baseline import constant_velocity
 from yieldpred_ros.core.trajectory.condensed import single_threaded_blas
 from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaConfig, DriverLambdaTracker
+from yieldpred_ros.core.trajectory.kernels import combine_k
 from yieldpred_ros.core.trajectory.optimizer import (
     OptimizerConfig,
     ProblemInput,
@@ -855,19 +856,14 @@ class TrajectoryPredictor:
         if a0 > 0.0:  # constant acceleration would run on past any limit within 3 s
             limit = ap.speed_limit_mps if math.isfinite(ap.speed_limit_mps) else v0
             a0 = min(a0, max(max(v0, limit) - v0, 0.0) / (n * dt))
-        psi = st.heading_rel_rad if math.isfinite(st.heading_rel_rad) else 0.0
-        d0, l0 = st.distance_to_stop_bar_m, st.lateral_offset_m
-        cs, cl, cv = constant_acceleration(-d0, l0, v0, a0, psi, n, dt)
-        ca = np.where((cv > 0.0) | (a0 >= 0.0), a0, 0.0)  # a braking vehicle stops, then stands
-        out_s, out_l = (1.0 - w) * s + w * cs, (1.0 - w) * lat + w * cl
-        out_v, out_a = (1.0 - w) * v + w * cv, (1.0 - w) * a + w * ca
-        if mode == Intention.STOP:  # no further than the optimiser's own stop
-            stop = float(np.max(s))
-            past = out_s > stop
-            out_s = np.where(past, stop, out_s)
-            out_v = np.where(past, np.minimum(out_v, v), out_v)
-            out_a = np.where(past, a, out_a)
-        return out_s, out_l, out_v, out_a
+        # constant acceleration as baseline.constant_acceleration, a braking vehicle stopping
+        # then standing, the STOP path no further than the optimiser's own stop (kernels)
+        return combine_k(
+            np.ascontiguousarray(s, dtype=np.float64), np.ascontiguousarray(lat, dtype=np.float64),
+            np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(a, dtype=np.float64),
+            -st.distance_to_stop_bar_m, st.lateral_offset_m, v0, a0, st.heading_rel_rad, w, dt,
+            mode == Intention.STOP,
+        )  # fmt: skip
 
     def _fallback(
         self,

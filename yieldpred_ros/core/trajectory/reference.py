@@ -11,7 +11,7 @@ either way no higher than the speed ceiling.
 
 One function serves the predictor (from the vehicle's observed history, causal) and the IRL
 demonstrations (from the track's rows up to the demonstration's start), so the cost is learned
-with the reference it is used with. Plain numpy, no ROS.
+with the reference it is used with. Numpy and two compiled kernels (``kernels``), no ROS.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from yieldpred_ros.core.trajectory.kernels import trend_k, window_max_k
 from yieldpred_ros.core.types import FloatArray
 
 KINDS = ("limit", "observed")
@@ -73,12 +74,12 @@ LIMIT = ReferenceSpeedConfig(kind="limit")
 def speed_trend(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> float | None:
     """Least-squares slope of the speeds ``v`` at times ``t`` over ``window_s`` up to ``now_s``;
     None with fewer than 3 points or under half a window."""
-    keep = (t >= now_s - window_s - 1e-6) & (t <= now_s + 1e-6) & np.isfinite(v)
-    tt, vv = t[keep], v[keep]
-    if len(tt) < 3 or tt[-1] - tt[0] < 0.5 * window_s - 1e-6:
-        return None
-    tc = tt - tt.mean()
-    return float(np.dot(tc, vv - vv.mean()) / np.dot(tc, tc))
+    slope = trend_k(_f64(t), _f64(v), float(now_s), float(window_s))
+    return None if math.isnan(slope) else slope
+
+
+def _f64(x: FloatArray) -> FloatArray:
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 def reference_speed(
@@ -89,12 +90,11 @@ def reference_speed(
     little history, or still accelerating). ``ceiling``: the highest target allowed [m/s]."""
     if cfg.kind == "limit":
         return math.nan
-    t = np.asarray(t, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    trend = speed_trend(t, v, now_s, cfg.trend_window_s)
-    if trend is None or trend > cfg.accel_mps2:
+    t, v = _f64(t), _f64(v)
+    trend = trend_k(t, v, float(now_s), cfg.trend_window_s)
+    if math.isnan(trend) or trend > cfg.accel_mps2:
         return math.nan
-    keep = (t >= now_s - cfg.window_s - 1e-6) & (t <= now_s + 1e-6) & np.isfinite(v)
-    if not keep.any():
+    top = window_max_k(t, v, float(now_s), cfg.window_s)
+    if math.isnan(top):
         return math.nan
-    return min(float(np.max(v[keep])), ceiling) if math.isfinite(ceiling) else float(np.max(v[keep]))
+    return min(top, ceiling) if math.isfinite(ceiling) else top
