@@ -86,7 +86,8 @@ class DriverLambdaTracker:
     def columns(self, vehicle_id: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(stamps, speeds, rear-bumper s) of the vehicle's history, oldest first, built once
         per observation (a cycle reads them for the reference speed, the speed trend and as a
-        follower's observed leader). Read-only: shared by every caller until the next one."""
+        follower's observed leader). Shared by every caller until the next one: do not write to
+        them (left writeable: the compiled kernels would need a read-only variant each)."""
         got = self._columns.get(vehicle_id)
         if got is None:
             hist = self._hist.get(vehicle_id, ())
@@ -96,8 +97,6 @@ class DriverLambdaTracker:
             rear = np.fromiter(
                 (-h.distance_to_stop_bar_m - h.length_m for h in hist), dtype=np.float64, count=n
             )
-            for a in (t, v, rear):
-                a.flags.writeable = False
             got = self._columns[vehicle_id] = (t, v, rear)
         return got
 

@@ -79,7 +79,10 @@ def speed_trend(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> 
 
 
 def _f64(x: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(x, dtype=np.float64)
+    """Contiguous, writeable float64: the one array type the kernels are compiled for (a
+    read-only array, e.g. read from a buffer, would compile a second variant mid-cycle)."""
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
 
 
 def reference_speed(
