@@ -474,3 +474,5 @@ def test_traj_ca_blend_runs_pass_paths_on_the_speed_trend_and_stop_paths_on_the_
     np.testing.assert_allclose(combined("speed_trend_pass", Intention.PASS, False), expect(-2.0))
     with pytest.raises(ValueError, match="ca_blend_accel must be one of"):
         TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend_accel="smooth"))
+    with pytest.raises(ValueError, match="initial_accel must be one of"):
+        TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(initial_accel="trend"))

@@ -70,6 +70,8 @@ most likely mode was STOP: 1.591 -> 1.424 m), stopped 0.720 / 0.713 / 0.718 / 0.
 
 CA_BLEND_ACCELS = ("reported", "speed_trend", "speed_trend_pass", "blend")
 """Values of ``PredictorConfig.ca_blend_accel``."""
+INITIAL_ACCELS = ("reported", "speed_trend", "blend")
+"""Values of ``PredictorConfig.initial_accel``."""
 
 CA_BLEND_MIN_SPEED_MPS = 0.3
 """Only moving vehicles' paths are combined (the development replay's "moving": at least this
@@ -105,8 +107,9 @@ class PredictorConfig:
     perception stage's estimate), "speed_trend" (the least-squares slope of the vehicle's own
     observed speeds over ``accel_window_s``: trackers whose accelerations are noise) or
     "blend" (their mean). On the real CommonRoad clips "speed_trend" was worse than "reported"
-    on every network (Lankershim-1 moving vehicles 1.84 vs 1.79 m ADE); untried on the
-    simulator's ngsim noise profile, whose accelerations are the noisiest."""
+    on every network (Lankershim-1 moving vehicles 1.84 vs 1.79 m ADE); on the ngsim noise
+    profile's development replay too (every vehicle 1.223 m with it and ``ca_blend_accel``
+    "speed_trend", 1.194 m with the latter alone)."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
     cannot_stop_passes: bool = True
@@ -264,9 +267,12 @@ class TrajectoryPredictor:
         self.config = cfg = config or PredictorConfig()
         self.optimizer = TrajectoryOptimizer(cfg.optimizer)
         self._reference = self._reference_config(weights, cfg)
-        if cfg.ca_blend_accel not in CA_BLEND_ACCELS:
-            choices = ", ".join(CA_BLEND_ACCELS)
-            raise ValueError(f"ca_blend_accel must be one of {choices}, not {cfg.ca_blend_accel!r}")
+        for name, value, allowed in (
+            ("ca_blend_accel", cfg.ca_blend_accel, CA_BLEND_ACCELS),
+            ("initial_accel", cfg.initial_accel, INITIAL_ACCELS),
+        ):
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
         self._lambda_config = replace(
             cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
         )  # the history also gives the reference speed: keep as much as its window needs
