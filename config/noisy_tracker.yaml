@@ -1,0 +1,13 @@
+# Overlay for a tracker whose reported accelerations are mostly noise (NGSIM-like, or a
+# camera tracker), on top of config/yieldpred.yaml:
+#   yieldpred run ... --ros-args --params-file config/noisy_tracker.yaml
+#   yieldpred evaluate ... --params config/noisy_tracker.yaml
+# Chosen on the development replay with the simulator's `ngsim` tracker-noise profile (seed 4,
+# models trained on noisy seed 1, scored against the clean positions,
+# `tools/dev_breakdown.py --truth`; every vehicle, ADE): the defaults 1.220 m, the speed trend
+# everywhere 1.194 m, and with the STOP paths' constant-acceleration share off too 1.174 m
+# (IDM 1.137 m: still better there). Test figures: README, "With a tracker's noise".
+/**/trajectory:
+  ros__parameters:
+    ca_blend_accel: speed_trend   # the last second's speed trend, not the reported acceleration
+    ca_blend_stop: 0.0            # STOP paths: the optimiser's alone
