@@ -372,12 +372,15 @@ def main() -> int:
     if "train" not in args.skip:
         weights, res["train"] = bench_train(args.train_trajectories, [101, 102, 103])
         print("train", json.dumps(res["train"]), flush=True)
-    if "solve" not in args.skip:
-        res["solve"] = bench_solve(weights, args.problems)
-        print("solve", json.dumps(res["solve"]), flush=True)
+    # the cycle before the IPOPT reference of the solve case: IPOPT's linear solver leaves
+    # threads that spin after it returns, and the next ~0.2 s of any work ran up to 2 x slower
+    # (cold cycle 183-193 ms after it, 96 ms before it, the same code and weights)
     if "cycle" not in args.skip:
         res["cycle"] = bench_cycle(weights, args.vehicles)
         print("cycle", json.dumps(res["cycle"]), flush=True)
+    if "solve" not in args.skip:
+        res["solve"] = bench_solve(weights, args.problems)
+        print("solve", json.dumps(res["solve"]), flush=True)
     if "compiled" not in args.skip:
         res["compiled"] = bench_compiled(weights, args.vehicles)
         print("compiled", json.dumps(res["compiled"]), flush=True)
