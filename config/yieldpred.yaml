@@ -53,7 +53,7 @@
     lambda_after_publish: true  # lambda updates after the cycle is published (they change only the next one)
     fit_cycle_to_period: false  # true: each loop fits what period_s leaves after publishing (no backlog; more fallbacks)
     ca_blend: 0.4             # constant acceleration's weight in each solved PASS (or single-mode) path (0: the optimiser alone)
-    ca_blend_stop: 0.7        # the same for STOP paths (set both near 0 for a tracker whose accelerations are noise)
+    ca_blend_stop: 0.7        # the same for STOP paths (config/noisy_tracker.yaml: the overlay for a tracker whose accelerations are noise)
     ca_blend_accel: speed_trend_pass  # reported | speed_trend | blend | speed_trend_pass (trend for PASS, reported for STOP)
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
