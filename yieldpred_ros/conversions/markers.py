@@ -59,13 +59,7 @@ def marker_specs(
     """
     if not predictions:
         return [{"header.frame_id": frame_id, "action": _DELETEALL}]
-    micros = round(stamp_s * 1e6)  # as messages.time_to_msg
-    sec, rem = divmod(micros, 1_000_000)
-    head = {
-        "header.stamp.sec": int(sec),
-        "header.stamp.nanosec": int(rem) * 1000,
-        "header.frame_id": frame_id,
-    }
+    head = _header(stamp_s, frame_id)
     l_sec, l_nsec = math.floor(lifetime_s), round((lifetime_s - math.floor(lifetime_s)) * 1e9)
     life = {"lifetime.sec": int(l_sec), "lifetime.nanosec": int(min(l_nsec, 999_999_999))}
     out: list[MarkerSpec] = []
@@ -91,8 +85,22 @@ def marker_specs(
             }
         )
     out += _ellipse_specs(predictions, head, life)
-    out += [{**head, "ns": ns, "id": int(mid), "action": _DELETE} for ns, mid in deleted]
-    return out
+    return out + _deletes(head, deleted)
+
+
+def _header(stamp_s: float, frame_id: str) -> MarkerSpec:
+    micros = round(stamp_s * 1e6)  # as messages.time_to_msg
+    sec, rem = divmod(micros, 1_000_000)
+    return {
+        "header.stamp.sec": int(sec),
+        "header.stamp.nanosec": int(rem) * 1000,
+        "header.frame_id": frame_id,
+    }
+
+
+def _deletes(head: MarkerSpec, keys: Iterable[tuple[str, int]]) -> list[MarkerSpec]:
+    """DELETE markers for the (namespace, id) pairs of paths and ellipses no longer drawn."""
+    return [{**head, "ns": ns, "id": int(mid), "action": _DELETE} for ns, mid in keys]
 
 
 def trajectory_markers_to_msg(
@@ -167,10 +175,7 @@ def trajectory_markers_update_cdr(
     specs = marker_specs(stamp_s, predictions, frame_id, line_width_m=line_width_m)
     shown = {(sp["ns"], sp["id"]) for sp in specs if sp["action"] == _ADD}
     if predictions:
-        head = {k: v for k, v in specs[0].items() if k.startswith("header.")}
-        specs += [
-            {**head, "ns": ns, "id": int(mid), "action": _DELETE} for ns, mid in sorted(shown_before - shown)
-        ]
+        specs += _deletes(_header(stamp_s, frame_id), sorted(shown_before - shown))
     return _encode(specs), shown
 
 
