@@ -21,6 +21,7 @@
     autoware_traffic_lights_topic: /perception/traffic_light_recognition/traffic_signals
     stale_spat_s: 1.0         # SPaT older than this (data time) is unavailable [s]
     spat_wait_s: 0.2          # a frame waits at most this long (wall) for its instant's SPaT [s]
+    map_wait_s: 2.0           # frames before the first map wait this long (wall) for it [s]
     max_objects: 500          # objects per frame beyond this are dropped and reported
     heading_tolerance_deg: 60.0
     lateral_margin_m: 1.0

@@ -131,6 +131,51 @@ def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None
 
 
 @pytest.mark.timeout(60)
+def test_frames_before_the_first_map_wait_for_it(spawn) -> None:
+    """A latched map and the first frames can arrive in either order: frames that came first
+    are associated once the map is here, those that waited longer than map_wait_s are dropped
+    and counted (the demo lost the sample's first frame to this race)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node = _start(spawn, "map_wait_s:=1.0")
+    with lib.Probe() as p:
+        t = p.types
+        states_box = p.collect(t.ApproachStateArray, topics.APPROACH_STATES, qos.APPROACH_STATES_QOS)
+        diag_box = p.collect(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS_QOS)
+        map_pub = p.publisher(t.IntersectionMap, topics.INTERSECTION_MAP, qos.MAP_QOS)
+        spat_pub = p.publisher(t.SignalPhaseAndTiming, topics.SPAT, qos.SPAT_QOS)
+        obj_pub = p.publisher(t.TrackedObjectArray, topics.TRACKED_OBJECTS, qos.TRACKED_OBJECTS_QOS)
+        p.wait_for_subscribers(obj_pub, alive=node)
+        p.wait_for_subscribers(spat_pub, alive=node)
+
+        def send(stamp: float) -> None:
+            spat_pub.publish(conversions.spat_to_msg(lib.spat(stamp), t))
+            obj_pub.publish(conversions.tracked_frame_to_msg(lib.traffic(stamp, 9), t))
+            p.spin_for(0.05)
+
+        send(49.0)
+        p.spin_for(1.6)  # longer than map_wait_s: this frame is given up
+        send(49.9)
+        send(50.0)
+        p.spin_for(0.2)
+        assert not states_box, "approach states without a map"
+        map_pub.publish(conversions.map_to_msg(lib.MAP, t))
+        stamps = lambda: [round(conversions.time_from_msg(m.header.stamp), 3) for m in states_box]  # noqa: E731
+        p.wait(lambda: 50.0 in stamps(), 15.0, "the waiting frames' approach states", alive=node)
+        assert stamps() == [49.9, 50.0]
+        assert all(len(m.states) == 9 for m in states_box)
+
+        def seen() -> dict[str, str]:
+            vals = lib.diagnostic_values(diag_box, NODE)
+            return vals[-1] if vals else {}
+
+        p.wait(lambda: "issue no map" in seen(), 15.0, "the dropped frame on /diagnostics", alive=node)
+        assert seen()["issue no map"].startswith("1"), seen()
+        assert "map_wait_s 1" in seen()["issue no map last"]
+        assert node.alive()
+
+
+@pytest.mark.timeout(60)
 def test_out_of_range_parameter_is_refused_through_the_service(spawn) -> None:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters

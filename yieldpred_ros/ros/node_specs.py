@@ -72,6 +72,14 @@ PERCEPTION_SPECS: list[ParamSpec] = [
         0.0,
         2.0,
     ),
+    ParamSpec(
+        "map_wait_s",
+        2.0,
+        "frames that arrive before the first intersection map wait at most this long (wall "
+        "time) for it, then are dropped and counted [s]; 0 = drop at once",
+        0.0,
+        30.0,
+    ),
     ParamSpec("max_objects", 500, "objects per frame beyond this are dropped and reported", 1, 100000),
     ParamSpec("heading_tolerance_deg", 60.0, "largest heading difference to an approach [deg]", 1.0, 180.0),
     ParamSpec("lateral_margin_m", 1.0, "how far beside the stop bar a vehicle may be [m]", 0.0, 20.0),

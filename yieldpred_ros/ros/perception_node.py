@@ -232,6 +232,7 @@ class PerceptionInputNode(YieldpredNode):
             f"{len(imap.approaches)} approaches, intersections {list(imap.intersection_ids)} ({source})",
         )
         self._check_frame_ids()
+        self._drain()  # frames that waited for the first map
 
     def _check_frame_ids(self, frame_param: str | None = None) -> None:
         """Warn (once per combination, and as a /diagnostics condition) when the tracker's
@@ -353,9 +354,8 @@ class PerceptionInputNode(YieldpredNode):
                 self._traffic_lights.reset()
         if verdict.frame is None:
             return
-        if self._associator is None:
-            self._diag.issue("no map", "tracked objects dropped until the intersection map arrives")
-            return
+        # before the first map a frame waits (map_wait_s) rather than being lost: a latched map
+        # and the first frame published together can arrive in either order
         self._pending.append((verdict.frame, time.monotonic()))
         self._drain()
 
@@ -367,6 +367,9 @@ class PerceptionInputNode(YieldpredNode):
         """Associate waiting frames in order, each once the SPaT of its instant is here (SPaT
         and frames travel on separate topics and can be processed out of order) or once it has
         waited ``spat_wait_s``; a late SPaT then counts as stale for that frame, as it would."""
+        if self._associator is None:
+            self._drop_unmapped()
+            return
         wait_s = float(self._params.values["spat_wait_s"])
         while self._pending:
             frame, arrived = self._pending[0]
@@ -379,6 +382,22 @@ class PerceptionInputNode(YieldpredNode):
                 return
             self._pending.popleft()
             self._associate(frame)
+
+    def _drop_unmapped(self) -> None:
+        """Frames that have waited ``map_wait_s`` for the first map (or beyond the queue's 100)
+        are dropped, counted on /diagnostics."""
+        wait_s = float(self._params.values["map_wait_s"])
+        now = time.monotonic()
+        dropped = 0
+        while self._pending and (now - self._pending[0][1] >= wait_s or len(self._pending) > 100):
+            self._pending.popleft()
+            dropped += 1
+        if dropped:
+            self._diag.issue(
+                "no map",
+                f"tracked objects dropped: no intersection map within map_wait_s {wait_s:g} s",
+                count=dropped,
+            )
 
     def _served(self) -> tuple[int, ...]:
         return self._associator.map.intersection_ids if self._associator is not None else ()

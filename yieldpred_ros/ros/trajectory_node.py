@@ -214,6 +214,7 @@ class TrajectoryNode(YieldpredNode):
         self._builds = 0
         self._states: OrderedDict[int, list[Any]] = OrderedDict()
         self._intentions: OrderedDict[int, list[Any]] = OrderedDict()
+        self._early_states: OrderedDict[int, list[Any]] = OrderedDict()  # before the first map
         self._last_prediction_key: int | None = None
         # the time a cycle spends outside its vehicle loop, last cycles: a cycle's loop gets the
         # period minus the worst of it, so a whole cycle fits its period and the node never
@@ -295,6 +296,9 @@ class TrajectoryNode(YieldpredNode):
             )
         self._diag.gauge("predictor processes", workers)
         self._diag.condition("map", diag.OK)
+        early, self._early_states = self._early_states, OrderedDict()
+        for key, states in early.items():  # states that came before the first map, in order
+            self._take_states(key, states)
 
     def close(self) -> None:
         """Stop the pool's worker processes (``spin_nodes`` calls this before destroying)."""
@@ -337,13 +341,19 @@ class TrajectoryNode(YieldpredNode):
             self._diag.issue("timestamp went backwards", f"approach states at {stamp:.3f} s; dropped")
             return
         self._last_states_s = stamp
+        key = self._key(stamp)
         if self._predictor is None:
+            # kept (the last _BUFFER stamps) until the first map builds the predictor: the
+            # latched map and the first states can arrive in either order
+            self._remember(self._early_states, key, states)
             return
+        self._take_states(key, states)
+
+    def _take_states(self, key: int, states: list[Any]) -> None:
         try:
             self._predictor.observe(states)
         except Exception as exc:  # bad history for one vehicle must not kill the node
             self._diag.issue("observe failed", f"{type(exc).__name__}: {exc}", level=diag.ERROR)
-        key = self._key(stamp)
         self._remember(self._states, key, states)
         self._maybe_predict(key)
 
@@ -364,6 +374,7 @@ class TrajectoryNode(YieldpredNode):
         self._diag.issue("time jumped back", why, level=diag.OK)
         self._states.clear()
         self._intentions.clear()
+        self._early_states.clear()
         self._last_prediction_key = None
         if self._predictor is not None:
             self._predictor.reset()  # lambda, warm starts and state history of the old timeline
