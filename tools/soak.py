@@ -22,11 +22,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -58,6 +60,17 @@ def _rss_mb(pid: int) -> float:
         except OSError:
             pass
     return total if total > 0 else float("nan")
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with NaN (a figure that could not be measured) as null: strict JSON."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _p(values: list[float], q: float) -> float:
@@ -115,7 +128,6 @@ def _scene(k: int, approaches: int = 1, flow: bool = False):  # type: ignore[no-
     (the mode solves need 7-10 Gauss-Newton iterations either way: under a yellow that never
     ends, the vehicles follow neither hypothesis, so no warm start fits)."""
     import dataclasses
-    import math
 
     from bench_nodes import _map, _spat, _traffic
 
@@ -331,7 +343,11 @@ def soak(
                 lost += len(old)
                 for k in old:
                     del sent[k]
-                sent_traj.clear()  # only every 5th frame starts a cycle; the rest never get one
+                # only every 5th frame starts a cycle, the rest never get one: forget frames
+                # older than 5 s, not all (a cycle whose answer comes after the minute's end
+                # counts in the next minute, as it did not before: one per minute went missing)
+                for k in [k for k, v in sent_traj.items() if time.perf_counter() - v > 5.0]:
+                    del sent_traj[k]
                 row = {
                     "minute": len(rows) + 1,
                     "intentions_p50_ms": 1e3 * _p(minute["int"], 0.5),
@@ -351,7 +367,7 @@ def soak(
                     "rss_mb": _rss_mb(proc.pid),
                 }
                 rows.append(row)
-                print(json.dumps(row), flush=True)
+                print(json.dumps(_plain(row), allow_nan=False), flush=True)
                 minute = {"int": [], "traj": []}
                 next_minute += 60.0
         end = time.perf_counter() + 5.0
@@ -459,9 +475,9 @@ def main() -> int:
         args.flow,
     )
     summary = {k: v for k, v in result.items() if k != "per_minute"}
-    print(json.dumps(summary, indent=1))
+    print(json.dumps(_plain(summary), indent=1, allow_nan=False))
     if args.out is not None:
-        args.out.write_text(json.dumps(result, indent=1) + "\n")
+        args.out.write_text(json.dumps(_plain(result), indent=1, allow_nan=False) + "\n")
     return 0
 
 

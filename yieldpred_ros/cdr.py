@@ -148,6 +148,27 @@ class Reader:
     def int32(self) -> int:
         return int(self._take("<i", 4)[0])
 
+    def align(self, size: int) -> int:
+        """Step to the next multiple of ``size``; the new position (past the encapsulation)."""
+        self._pos = _align(self._pos, size)
+        return self._pos
+
+    def peek_uint32(self, offset: int) -> int:
+        """The uint32 ``offset`` bytes ahead (an aligned offset), without moving."""
+        try:
+            return int(struct.unpack_from("<I", self._buf, self._pos + offset)[0])
+        except struct.error as exc:
+            raise ValueError(f"CDR message truncated at byte {self._pos + offset}") from exc
+
+    def unpack(self, layout: struct.Struct) -> tuple[Any, ...]:
+        """One ``layout`` from here (the caller aligned the start); moves past it."""
+        try:
+            out: tuple[Any, ...] = layout.unpack_from(self._buf, self._pos)
+        except struct.error as exc:
+            raise ValueError(f"CDR message truncated at byte {self._pos}") from exc
+        self._pos += layout.size
+        return out
+
     def string(self) -> str:
         n = self.uint32()
         end = self._pos + n

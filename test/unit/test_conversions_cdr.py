@@ -136,6 +136,46 @@ def test_states_and_intentions_cdr(n: int, frame_id: str, phase: PhaseState | No
     )
     assert data == bytes(ref)
 
+    # the trajectory node's readers of the same two messages
+    states_back = conv.approach_states_from_cdr(
+        conv.approach_states_to_cdr(STAMP, assoc.columns, assoc.unassociated_ids, frame_id)
+    )
+    assert repr(states_back) == repr((stamp, ref_states))  # repr: NaN fields compare equal
+    assert repr(conv.intentions_from_cdr(data)) == repr(
+        conv.intentions_from_msg(STORE.deserialize_cdr(data, name))
+    )
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+def test_intentions_from_cdr_reads_any_reason(frame_id: str) -> None:
+    """Reasons of every length mod 8, non-ASCII, every source."""
+    from yieldpred_ros.core.types import IntentionEstimate, IntentionSource
+
+    estimates = [
+        IntentionEstimate(
+            vehicle_id=k + 7,
+            stamp_s=STAMP,
+            p_pass=k / 12.0,
+            p_stop=1.0 - k / 12.0,
+            source=IntentionSource(k % 3),
+            reason="é" * (k % 3) + "x" * k,
+            yellow_elapsed_s=0.1 * k,
+            time_to_intersection_s=math.nan if k == 4 else 2.0 + k,
+            relative_speed_mps=-1.0,
+            speed_mps=10.0 + k,
+            accel_mps2=-0.5 * k,
+        )
+        for k in range(11)
+    ]
+    name = TYPES.IntentionArray.__msgtype__
+    data = bytes(STORE.serialize_cdr(conv.intentions_to_msg(STAMP, estimates, TYPES, "v9", frame_id), name))
+    got = conv.intentions_from_cdr(data)
+    assert repr(got) == repr(conv.intentions_from_msg(STORE.deserialize_cdr(data, name)))
+    assert [e.reason for e in got[2]] == [e.reason for e in estimates]
+    for cut in (0, 10, len(data) // 2, len(data) - 1):
+        with pytest.raises(ValueError):
+            conv.intentions_from_cdr(data[:cut])
+
 
 def test_rclpy_reads_what_the_nodes_publish() -> None:
     """Fast DDS leaves padding unset, so compare what rclpy decodes, not bytes."""

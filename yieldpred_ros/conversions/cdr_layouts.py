@@ -8,6 +8,7 @@ Element layouts come from the rosbags typestore (the ``.msg`` files colcon build
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 from collections.abc import Mapping, Sequence
@@ -19,6 +20,7 @@ from yieldpred_ros.conversions.messages import _YP, _object_class, _u8, _u32
 from yieldpred_ros.core.types import (
     ApproachState,
     Intention,
+    IntentionEstimate,
     IntentionSource,
     PhaseState,
     PredictedTrajectory,
@@ -175,6 +177,22 @@ def approach_states_columns_from_cdr(data: bytes) -> tuple[float, dict[str, np.n
     return stamp_s, out
 
 
+_STATE_FIELD_NAMES = tuple(f.name for f in dataclasses.fields(ApproachState))
+_PHASE_OF = {int(p): p for p in PhaseState}
+
+
+def approach_states_from_cdr(data: bytes) -> tuple[float, list[ApproachState]]:
+    """``approach_states_from_msg(deserialize(data))`` without the per-element rclpy objects
+    (the trajectory node's 10 Hz input: 7.5 ms through rclpy at 600 vehicles, ~1 ms so).
+    ValueError if malformed."""
+    stamp_s, c = approach_states_columns_from_cdr(data)
+    cols = [
+        [_PHASE_OF[v] for v in c["phase"].tolist()] if name == "phase" else c[name].tolist()
+        for name in _STATE_FIELD_NAMES
+    ]
+    return stamp_s, [ApproachState(*row) for row in zip(*cols, strict=True)]
+
+
 def state_columns(states: Sequence[ApproachState]) -> dict[str, np.ndarray]:
     """The columns ``approach_states_columns_from_cdr`` returns, from states."""
     out: dict[str, np.ndarray] = {
@@ -200,7 +218,8 @@ def _intention_struct(phase: int, reason_len: int) -> struct.Struct:
         pos += pad2 + 4 + reason_len + 1  # length, bytes, NUL
         pad3 = -pos % 8
         got = struct.Struct(f"<IB{pad1}xddB{pad2}xI{reason_len + 1}s{pad3}x5d")
-        _INTENTION_STRUCTS[key] = got
+        if reason_len <= 256:  # the model's reasons; a read of odd lengths builds, not caches
+            _INTENTION_STRUCTS[key] = got
     return got
 
 
@@ -254,6 +273,45 @@ def intentions_to_cdr(
         w.raw(b"".join(chunks))
     return w.getvalue()
 
+
+def intentions_from_cdr(data: bytes) -> tuple[float, str, list[IntentionEstimate]]:
+    """``intentions_from_msg(deserialize(data))`` read element by element with ``struct``
+    (the element holds a string, so no fixed layout). ValueError if malformed."""
+    r = cdr.Reader(data)
+    stamp_s, _frame_id = _read_header(r)
+    version = r.string()
+    n = r.uint32()
+    out: list[IntentionEstimate] = []
+    for _ in range(n):
+        phase = r.align(4) % 8
+        pad1 = -(phase + 5) % 8  # vehicle_id, most_likely, then 8-aligned p_pass, p_stop, source
+        at = 5 + pad1 + 17
+        at += -(phase + at) % 4  # the reason's length
+        size = r.peek_uint32(at)
+        if size == 0:
+            raise ValueError(f"CDR string of 0 bytes in intention {len(out)}")
+        vid, _likely, p_pass, p_stop, source, _size, why, ye, tti, rv, v, a = r.unpack(
+            _intention_struct(phase, size - 1)
+        )
+        out.append(
+            IntentionEstimate(
+                vehicle_id=vid,
+                stamp_s=stamp_s,
+                p_pass=p_pass,
+                p_stop=p_stop,
+                source=_SOURCES.get(source, IntentionSource.NONE),
+                reason=why[:-1].decode("utf-8"),
+                yellow_elapsed_s=ye,
+                time_to_intersection_s=tti,
+                relative_speed_mps=rv,
+                speed_mps=v,
+                accel_mps2=a,
+            )
+        )
+    return stamp_s, version, out
+
+
+_SOURCES = {int(s): s for s in IntentionSource}
 
 #: evidence columns of an Intention message, in wire order
 _INTENTION_EVIDENCE = (

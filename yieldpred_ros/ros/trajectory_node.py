@@ -27,9 +27,10 @@ from typing import Any
 
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from yieldpred_ros import autoware_conversions as awc
-from yieldpred_ros import conversions
+from yieldpred_ros import cdr, conversions
 from yieldpred_ros.core.cadence import cadence_slot
 from yieldpred_ros.core.errors import ConfigError, ModelFileError, YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
@@ -246,11 +247,17 @@ class TrajectoryNode(YieldpredNode):
                 topics.PREDICTED_OBJECTS,
                 qos.qos_for_topic(topics.PREDICTED_OBJECTS),
             )
+        # both read from the serialised bytes (conversions' bulk CDR paths): at 600 vehicles the
+        # rclpy objects of the two 10 Hz inputs cost ~10 ms a frame of this node's core
         self.create_subscription(
-            self._types.ApproachStateArray, topics.APPROACH_STATES, self._on_states, qos.APPROACH_STATES_QOS
+            self._types.ApproachStateArray,
+            topics.APPROACH_STATES,
+            self._on_states,
+            qos.APPROACH_STATES_QOS,
+            raw=True,
         )
         self.create_subscription(
-            self._types.IntentionArray, topics.INTENTIONS, self._on_intentions, qos.INTENTIONS_QOS
+            self._types.IntentionArray, topics.INTENTIONS, self._on_intentions, qos.INTENTIONS_QOS, raw=True
         )
 
     # -- parameters / map -------------------------------------------------------------------
@@ -327,10 +334,14 @@ class TrajectoryNode(YieldpredNode):
             buf.popitem(last=False)
 
     @diag.guarded
-    def _on_states(self, msg: Any) -> None:
+    def _on_states(self, data: bytes) -> None:
         self._diag.tick(topics.APPROACH_STATES)
         try:
-            stamp, states = conversions.approach_states_from_msg(msg)
+            if cdr.is_plain_le(data):  # what rmw_fastrtps sends: read in bulk
+                stamp, states = conversions.approach_states_from_cdr(data)
+            else:
+                msg = deserialize_message(data, self._types.ApproachStateArray)
+                stamp, states = conversions.approach_states_from_msg(msg)
         except (YieldpredError, ValueError) as exc:
             self._diag.issue("undecodable approach states", str(exc))
             return
@@ -358,10 +369,14 @@ class TrajectoryNode(YieldpredNode):
         self._maybe_predict(key)
 
     @diag.guarded
-    def _on_intentions(self, msg: Any) -> None:
+    def _on_intentions(self, data: bytes) -> None:
         self._diag.tick(topics.INTENTIONS)
         try:
-            stamp, _version, estimates = conversions.intentions_from_msg(msg)
+            if cdr.is_plain_le(data):
+                stamp, _version, estimates = conversions.intentions_from_cdr(data)
+            else:
+                msg = deserialize_message(data, self._types.IntentionArray)
+                stamp, _version, estimates = conversions.intentions_from_msg(msg)
         except (YieldpredError, ValueError) as exc:
             self._diag.issue("undecodable intentions", str(exc))
             return
