@@ -251,6 +251,7 @@ def soak(
     t = conversions.rclpy_namespace()
     sent: dict[int, float] = {}
     sent_traj: dict[int, float] = {}
+    missed: list[float] = []  # when (s into the measured run) a slot got no trajectories
     minute: dict[str, list[float]] = {"int": [], "traj": []}
     counts = {"trajectories": 0, "fallbacks": 0}
 
@@ -347,6 +348,8 @@ def soak(
                 # older than 5 s, not all (a cycle whose answer comes after the minute's end
                 # counts in the next minute, as it did not before: one per minute went missing)
                 for k in [k for k, v in sent_traj.items() if time.perf_counter() - v > 5.0]:
+                    if k % 500 == 0:  # a slot's first frame never answered: a missed cycle
+                        missed.append(round(sent_traj[k] - t0 - warm, 1))
                     del sent_traj[k]
                 row = {
                     "minute": len(rows) + 1,
@@ -399,6 +402,7 @@ def soak(
         "trajectories_p99_s_worst_minute": max((r["trajectories_p99_s"] for r in rows), default=float("nan")),
         "fallback_share": share,
         "rss_growth": growth,
+        "missed_cycles_at_s": missed,
         "targets": TARGETS,
         "per_minute": rows,
     }
