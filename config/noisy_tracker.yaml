@@ -7,7 +7,11 @@
 # `tools/dev_breakdown.py --truth`; every vehicle, ADE): the defaults 1.220 m, the speed trend
 # everywhere 1.194 m, and with the STOP paths' constant-acceleration share off too 1.174 m
 # (IDM 1.137 m: still better there). Test figures: README, "With a tracker's noise".
+# launch_from_accel (on by default since 2026-12-24) reads a slow vehicle's reported
+# acceleration as pulling away; with this noise it made the same replay worse (defaults 1.220 m
+# -> 1.280 m: 45 % of standing vehicles report more than 0.2 m/s^2), so it is off here.
 /**/trajectory:
   ros__parameters:
     ca_blend_accel: speed_trend   # the last second's speed trend, not the reported acceleration
     ca_blend_stop: 0.0            # STOP paths: the optimiser's alone
+    launch_from_accel: false      # a noisy acceleration is not a launch

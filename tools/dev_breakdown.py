@@ -136,20 +136,32 @@ def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any, truth: Path | 
         dtype=bool,
     ).reshape(len(sc.keys))
     base = {k: np.asarray(v, dtype=np.float64) for k, v in sc.base_ade.items()}
-    return _Scored(np.asarray(sc.ade), np.asarray(sc.min_ade), base, _row_masks(sc, here))
+    states = [run.states[k] for k in sc.keys]
+    return _Scored(np.asarray(sc.ade), np.asarray(sc.min_ade), base, _row_masks(sc, here, states))
 
 
-def _row_masks(sc: Any, here: np.ndarray) -> list[tuple[str, np.ndarray]]:
+def _row_masks(sc: Any, here: np.ndarray, states: list[Any]) -> list[tuple[str, np.ndarray]]:
     """The table's rows as (name, mask over ``sc``'s predictions)."""
     from yieldpred_ros.core.types import Intention
 
     n, signal, moving = len(sc.keys), np.asarray(sc.signal), np.asarray(sc.speed) >= 0.3
     label, mode = np.asarray(sc.episode_label), np.asarray(sc.mode)
     p, s = int(Intention.PASS), int(Intention.STOP)
+    has_leader = np.array([st.has_leader for st in states], dtype=bool).reshape(n)
+    leader_moving = has_leader & (np.array([st.leader_speed_mps for st in states]).reshape(n) >= 0.3)
+    starting = np.array([st.accel_mps2 for st in states]).reshape(n) > 0.2
+    past_bar = np.array([st.distance_to_stop_bar_m for st in states]).reshape(n) < 0.0
+    standing, green = ~moving, signal == "green"
     return [
         ("every vehicle", np.ones(n, bool)),
         ("moving", moving),
         ("standing", ~moving),
+        ("standing, green, no leader", standing & green & ~has_leader & ~past_bar),
+        ("standing, green, leader moving", standing & green & leader_moving & ~past_bar),
+        ("standing, green, leader standing", standing & green & has_leader & ~leader_moving & ~past_bar),
+        ("standing, red or yellow", standing & np.isin(signal, ["red", "yellow"]) & ~past_bar),
+        ("standing, past the bar", standing & past_bar),
+        ("standing, accelerating (> 0.2 m/s2)", standing & starting),
         *((f"on {name}", signal == name) for name in ("green", "yellow", "red")),
         ("signal unknown, moving", ~np.isin(signal, ["green", "yellow", "red"]) & moving),
         ("signal unknown, standing", ~np.isin(signal, ["green", "yellow", "red"]) & ~moving),

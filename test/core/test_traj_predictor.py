@@ -476,3 +476,40 @@ def test_traj_ca_blend_runs_pass_paths_on_the_speed_trend_and_stop_paths_on_the_
         TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(ca_blend_accel="smooth"))
     with pytest.raises(ValueError, match="initial_accel must be one of"):
         TrajectoryPredictor(TrajectoryWeights.default(), scene.map, PredictorConfig(initial_accel="trend"))
+
+
+def test_traj_a_queue_head_launching_on_green_is_predicted_to_go(scene: SyntheticScene) -> None:
+    """Standing at the bar for the last 1.6 s, now pulling away at 2.5 m/s^2: its speed trend
+    is still flat and its highest recent speed 0, so without ``launch_reference`` its target is
+    that 0 m/s; without ``launch_blend`` constant acceleration is not combined (it is slower
+    than ``CA_BLEND_MIN_SPEED_MPS``). The development replays' queue heads went ~11 m in 3 s.
+    The shipped weights (learned with the observed reference)."""
+    hist = [dataclasses.replace(st, speed_mps=0.0, accel_mps2=0.0, distance_to_stop_bar_m=1.0)
+            for st in _cruiser(scene, 0.0, 0.0, 50.0)]  # fmt: skip
+    hist[-1] = dataclasses.replace(hist[-1], speed_mps=0.2, accel_mps2=2.5)
+
+    from pathlib import Path
+
+    shipped = TrajectoryWeights.load(Path(__file__).resolve().parents[2] / "config/models/trajectory.json")
+    assert shipped.reference.kind == "observed"
+
+    def travelled(**over: object) -> float:
+        cfg = dataclasses.replace(PredictorConfig(), update_lambda=False, **over)
+        pred = TrajectoryPredictor(shipped, scene.map, cfg)
+        for st in hist:
+            pred.observe([st])
+        (tj,) = pred.predict([hist[-1]], {}, 50.0)
+        assert tj.mode == Intention.PASS and not tj.fallback, tj.status
+        return float(hist[-1].distance_to_stop_bar_m - tj.distance_to_stop_bar_m[-1])
+
+    default = travelled()
+    neither = travelled(launch_reference=False, launch_blend=False)
+    reference_only = travelled(launch_blend=False)
+    blend_only = travelled(launch_reference=False)
+    assert PredictorConfig().launch_reference and PredictorConfig().launch_blend
+    assert neither < 3.0  # the old prediction: ~2 m
+    assert reference_only > 10.0 and default > 10.0  # constant acceleration alone: 11.3 m
+    assert neither < blend_only < default
+    # a standing vehicle not accelerating is not launched
+    hist[-1] = dataclasses.replace(hist[-1], speed_mps=0.0, accel_mps2=0.1)
+    assert travelled() == pytest.approx(travelled(launch_reference=False, launch_blend=False), abs=1e-6)

@@ -19,9 +19,11 @@ def test_every_shipped_params_file_passes_the_nodes_checks(path: Path) -> None:
     predictor_config_from_params(path)  # values typed and in range as the trajectory node wants
 
 
-def test_noisy_tracker_overlay_changes_only_the_combination() -> None:
+def test_noisy_tracker_overlay_changes_only_the_combination_and_the_launch() -> None:
     base = predictor_config_from_params(CONFIG / "yieldpred.yaml")
     noisy = predictor_config_from_params(CONFIG / "noisy_tracker.yaml")
     assert (noisy.ca_blend_accel, noisy.ca_blend_stop) == ("speed_trend", 0.0)
     assert (base.ca_blend_accel, base.ca_blend_stop) == ("speed_trend_pass", 0.7)
     assert noisy.ca_blend == base.ca_blend and noisy.optimizer == base.optimizer
+    assert base.launch_reference and base.launch_blend
+    assert not noisy.launch_reference and not noisy.launch_blend

@@ -222,6 +222,14 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         1.0,
     ),
     ParamSpec(
+        "launch_from_accel",
+        True,
+        "a vehicle under half the limit whose reported acceleration is above 0.3 m/s^2 is pulling "
+        "away (a queue head at its launch): predicted to get up to speed, combined with constant "
+        "acceleration at that acceleration (false: as before; for a tracker whose accelerations "
+        "are noise)",
+    ),
+    ParamSpec(
         "horizon_s",
         3.0,
         "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "

@@ -155,6 +155,8 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         ca_blend=float(values["ca_blend"]),
         ca_blend_stop=float(values["ca_blend_stop"]),
         ca_blend_accel=str(values["ca_blend_accel"]),
+        launch_reference=bool(values["launch_from_accel"]),
+        launch_blend=bool(values["launch_from_accel"]),
     )
 
 

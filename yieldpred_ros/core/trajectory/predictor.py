@@ -112,6 +112,23 @@ class PredictorConfig:
     "speed_trend", 1.194 m with the latter alone)."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
+    launch_reference: bool = True
+    """With the observed reference speed: a vehicle slower than half the limit whose reported
+    acceleration is above the reference's ``accel_mps2`` is getting up to speed (a queue head
+    at its launch, whose last second of speeds is still flat), so its target is the limit.
+    False (before): its target was its highest recent speed, ~0, and a queue head pulling away
+    at 2.5-3 m/s^2 was predicted to go ~3 m in 3 s where it went ~11 m. Chosen on the
+    development replays (``tools/dev_breakdown.py``, first 20 minutes; shipped models): seed 4
+    every vehicle 0.527 -> 0.521 m, standing 0.156 -> 0.148 m, standing and accelerating 1.745
+    -> 1.202 m; the other corridor's development seed 6 0.492 -> 0.485, 0.138 -> 0.126 m."""
+    launch_blend: bool = True
+    """A launching vehicle (``launch_reference``'s test) is combined with constant acceleration
+    at its reported acceleration, though slower than ``CA_BLEND_MIN_SPEED_MPS`` (False: not
+    combined, as before). With ``launch_reference``, on the same replays: seed 4 every vehicle
+    0.519 m, standing 0.144 m, standing and accelerating 0.952 m (constant acceleration 0.782
+    m); seed 6 of the other corridor 0.483, 0.122 m (constant acceleration 0.127 m on standing
+    vehicles, which it beat before); the real CommonRoad clips every vehicle 1.039 -> 1.006 m,
+    moving 1.684 -> 1.634 m (constant velocity 1.860 m)."""
     cannot_stop_passes: bool = True
     """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
@@ -672,9 +689,17 @@ class TrajectoryPredictor:
         ref = self._reference
         if ref.kind == "limit":
             return math.nan
+        if self.config.launch_reference and self._launching(st, v_lim):
+            return math.nan
         t, v = self._history_arrays(st.vehicle_id)
         ceiling = self.config.optimizer.speed_ceiling_factor * v_lim
         return reference_speed(t, v, st.stamp_s if at_s is None else at_s, ceiling, ref)
+
+    def _launching(self, st: ApproachState, v_lim: float) -> bool:
+        """Slower than half the limit and accelerating above the reference's ``accel_mps2``
+        (reported acceleration): getting up to speed, though the speed trend is still flat."""
+        a, v = st.accel_mps2, st.speed_mps
+        return math.isfinite(a) and math.isfinite(v) and a > self._reference.accel_mps2 and v < 0.5 * v_lim
 
     def _initial_accel(self, st: ApproachState) -> float:
         """The optimiser's initial acceleration (``PredictorConfig.initial_accel``)."""
@@ -851,13 +876,18 @@ class TrajectoryPredictor:
         """The optimiser's path (s, l, v, a) combined with constant acceleration
         (``PredictorConfig.ca_blend``, ``ca_blend_stop`` for a STOP path)."""
         w = self.config.ca_blend_stop if mode == Intention.STOP else self.config.ca_blend
-        if w <= 0.0 or not (math.isfinite(st.speed_mps) and st.speed_mps >= CA_BLEND_MIN_SPEED_MPS):
+        launch = self.config.launch_blend and self._launching(st, self._v_lim(st))
+        if w <= 0.0 or not (
+            launch or (math.isfinite(st.speed_mps) and st.speed_mps >= CA_BLEND_MIN_SPEED_MPS)
+        ):
             return s, lat, v, a  # a standing vehicle's "constant acceleration" would say it never moves
         n, dt = len(s), self.config.optimizer.dt_s
         v0 = max(st.speed_mps, 0.0)
         how = self.config.ca_blend_accel
         if how == "speed_trend_pass":
             how = "reported" if mode == Intention.STOP else "speed_trend"
+        if launch:
+            how = "reported"  # its speed trend is still flat
         a0 = self._acceleration(st, st.accel_mps2 if math.isfinite(st.accel_mps2) else 0.0, how)
         if a0 > 0.0:  # constant acceleration would run on past any limit within 3 s
             limit = ap.speed_limit_mps if math.isfinite(ap.speed_limit_mps) else v0
