@@ -19,6 +19,14 @@ from numba import njit
 from yieldpred_ros.core.types import FloatArray
 
 
+def kernel_array(x: FloatArray) -> FloatArray:
+    """Contiguous, writeable float64: the one array type the kernels are compiled for (a
+    read-only or strided one, e.g. read from a buffer, would compile another variant, ~20 s,
+    inside a cycle)."""
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
 @njit(cache=True)
 def trend_k(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> float:
     """Least-squares slope of ``v`` over ``t`` in ``[now_s - window_s, now_s]`` (finite speeds

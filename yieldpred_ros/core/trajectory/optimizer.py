@@ -244,7 +244,7 @@ class WarmStart:
         """Shift by ``steps`` points (time moved on), repeating the last stage."""
         if steps <= 0:
             return self
-        c = _kernel_array
+        c = kernels.kernel_array
         (l0, l1, l2), (t0, t1, t2) = self.lon, self.lat
         a, b, d, e, f, g = shift_warm_k(c(l0), c(l1), c(l2), c(t0), c(t1), c(t2), n, int(steps))
         return WarmStart((a, b, d), (e, f, g))
@@ -797,7 +797,7 @@ class TrajectoryOptimizer:
         cfg, n, tau = self.config, self.n, self.config.dt_s
         st_cfg = cfg.solver
         e = self._empty
-        c = _kernel_array  # one compiled specialisation, whatever layout a warm start has
+        c = kernels.kernel_array  # one compiled specialisation, whatever layout a warm start has
         lon0 = (e, e, e) if lon_w is None else (c(lon_w[0]), c(lon_w[1]), c(lon_w[2]))
         lat0 = (e, e) if lat_w is None else (c(lat_w[0]), c(lat_w[2]))
         lead = e if inp.lead_rear is None else c(inp.lead_rear)
@@ -821,13 +821,6 @@ class TrajectoryOptimizer:
             (x, y, v, a, psi), lat_ok, lon_ok, finite, int(info[2] + info[5]), time.perf_counter() - t0,
             warm_out, lambda: self.full_cost(traj, inp),
         )  # fmt: skip
-
-
-def _kernel_array(x: FloatArray) -> FloatArray:
-    """Contiguous, writeable float64: the array type the kernels are compiled for (a
-    read-only or strided one would compile another variant, ~20 s, inside a cycle)."""
-    a = np.ascontiguousarray(x, dtype=np.float64)
-    return a if a.flags.writeable else a.copy()
 
 
 _COMPILED = [False]

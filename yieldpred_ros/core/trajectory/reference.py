@@ -20,9 +20,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-import numpy as np
-
-from yieldpred_ros.core.trajectory.kernels import trend_k, window_max_k
+from yieldpred_ros.core.trajectory.kernels import kernel_array, trend_k, window_max_k
 from yieldpred_ros.core.types import FloatArray
 
 KINDS = ("limit", "observed")
@@ -74,15 +72,8 @@ LIMIT = ReferenceSpeedConfig(kind="limit")
 def speed_trend(t: FloatArray, v: FloatArray, now_s: float, window_s: float) -> float | None:
     """Least-squares slope of the speeds ``v`` at times ``t`` over ``window_s`` up to ``now_s``;
     None with fewer than 3 points or under half a window."""
-    slope = trend_k(_f64(t), _f64(v), float(now_s), float(window_s))
+    slope = trend_k(kernel_array(t), kernel_array(v), float(now_s), float(window_s))
     return None if math.isnan(slope) else slope
-
-
-def _f64(x: FloatArray) -> FloatArray:
-    """Contiguous, writeable float64: the one array type the kernels are compiled for (a
-    read-only array, e.g. read from a buffer, would compile a second variant mid-cycle)."""
-    a = np.ascontiguousarray(x, dtype=np.float64)
-    return a if a.flags.writeable else a.copy()
 
 
 def reference_speed(
@@ -93,7 +84,7 @@ def reference_speed(
     little history, or still accelerating). ``ceiling``: the highest target allowed [m/s]."""
     if cfg.kind == "limit":
         return math.nan
-    t, v = _f64(t), _f64(v)
+    t, v = kernel_array(t), kernel_array(v)
     trend = trend_k(t, v, float(now_s), cfg.trend_window_s)
     if math.isnan(trend) or trend > cfg.accel_mps2:
         return math.nan
