@@ -321,16 +321,23 @@ def soak(
         # stamps on the wall clock, as a live tracker's: the nodes judge input ages against it
         stamp, warm = round(time.time(), 1), 20.0
         t0 = time.perf_counter()
-        next_t, next_minute = t0, t0 + warm + 60.0
-        stop = t0 + warm + 60.0 * minutes
+        next_t, next_minute = t0, math.inf
+        stop = t0 + warm + 60.0 * minutes + 1.0  # set again when measuring starts
+        measuring, start = False, t0 + warm
         while time.perf_counter() < stop:
             stamp = round(max(stamp + 0.1, time.time()), 1)
+            if not measuring and time.perf_counter() > t0 + warm and round(stamp * 1e3) % 500 == 0:
+                # measure from a slot's first frame: a slot begun in the warm-up is not counted
+                # as missing from the first minute, and its figures are not the warm-up's
+                measuring, start = True, time.perf_counter()
+                next_minute, stop = start + 60.0, start + 60.0 * minutes
+                minute = {"int": [], "traj": []}
             for snapshot in spats(stamp):
                 spat.publish(conversions.spat_to_msg(snapshot, t))
             frame = traffic(stamp, n)
             minute.setdefault("objects", []).append(float(len(frame.objects)))
             msg = conversions.tracked_frame_to_msg(frame, t)
-            if time.perf_counter() > t0 + warm:
+            if measuring:
                 now = time.perf_counter()
                 sent[round(stamp * 1e3)] = now
                 sent_traj[round(stamp * 1e3)] = now
@@ -349,7 +356,7 @@ def soak(
                 # counts in the next minute, as it did not before: one per minute went missing)
                 for k in [k for k, v in sent_traj.items() if time.perf_counter() - v > 5.0]:
                     if k % 500 == 0:  # a slot's first frame never answered: a missed cycle
-                        missed.append(round(sent_traj[k] - t0 - warm, 1))
+                        missed.append(round(sent_traj[k] - start, 1))
                     del sent_traj[k]
                 row = {
                     "minute": len(rows) + 1,
@@ -410,7 +417,7 @@ def soak(
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--minutes", type=float, default=30.0, help="measured minutes (after 20 s of warm-up)")
+    ap.add_argument("--minutes", type=float, default=30.0, help="measured minutes (after 20 s of warm-up, from the next 0.5 s slot boundary)")
     ap.add_argument("--vehicles", type=int, default=200)
     ap.add_argument("--models", type=Path, default=REPO / "config" / "models", help="model directory")
     ap.add_argument(
