@@ -417,7 +417,10 @@ def soak(
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--minutes", type=float, default=30.0, help="measured minutes (after 20 s of warm-up, from the next 0.5 s slot boundary)")
+    ap.add_argument(
+        "--minutes", type=float, default=30.0,
+        help="measured minutes (after 20 s of warm-up, from the next 0.5 s slot boundary)",
+    )  # fmt: skip
     ap.add_argument("--vehicles", type=int, default=200)
     ap.add_argument("--models", type=Path, default=REPO / "config" / "models", help="model directory")
     ap.add_argument(
