@@ -29,18 +29,27 @@ def _start(spawn, *params: str):
     return spawn(*args)
 
 
-@pytest.mark.timeout(90)
-def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None:
+def _perception_io(p: lib.Probe):  # type: ignore[no-untyped-def]
+    """What the node's tests watch (approach states, /diagnostics) and feed (map, SPaT,
+    tracked objects)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
+    t = p.types
+    return (
+        p.collect(t.ApproachStateArray, topics.APPROACH_STATES, qos.APPROACH_STATES_QOS),
+        p.collect(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS_QOS),
+        p.publisher(t.IntersectionMap, topics.INTERSECTION_MAP, qos.MAP_QOS),
+        p.publisher(t.SignalPhaseAndTiming, topics.SPAT, qos.SPAT_QOS),
+        p.publisher(t.TrackedObjectArray, topics.TRACKED_OBJECTS, qos.TRACKED_OBJECTS_QOS),
+    )
+
+
+@pytest.mark.timeout(90)
+def test_malformed_input_is_reported_and_output_stays_well_formed(spawn) -> None:
     node = _start(spawn, "max_objects:=100", "stale_spat_s:=1.0")
     with lib.Probe() as p:
         t = p.types
-        states_box = p.collect(t.ApproachStateArray, topics.APPROACH_STATES, qos.APPROACH_STATES_QOS)
-        diag_box = p.collect(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS_QOS)
-        map_pub = p.publisher(t.IntersectionMap, topics.INTERSECTION_MAP, qos.MAP_QOS)
-        spat_pub = p.publisher(t.SignalPhaseAndTiming, topics.SPAT, qos.SPAT_QOS)
-        obj_pub = p.publisher(t.TrackedObjectArray, topics.TRACKED_OBJECTS, qos.TRACKED_OBJECTS_QOS)
+        states_box, diag_box, map_pub, spat_pub, obj_pub = _perception_io(p)
         map_pub.publish(conversions.map_to_msg(lib.MAP, t))
         p.wait_for_subscribers(obj_pub, alive=node)
 
@@ -135,16 +144,10 @@ def test_frames_before_the_first_map_wait_for_it(spawn) -> None:
     """A latched map and the first frames can arrive in either order: frames that came first
     are associated once the map is here, those that waited longer than map_wait_s are dropped
     and counted (the demo lost the sample's first frame to this race)."""
-    from diagnostic_msgs.msg import DiagnosticArray
-
     node = _start(spawn, "map_wait_s:=1.0")
     with lib.Probe() as p:
         t = p.types
-        states_box = p.collect(t.ApproachStateArray, topics.APPROACH_STATES, qos.APPROACH_STATES_QOS)
-        diag_box = p.collect(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS_QOS)
-        map_pub = p.publisher(t.IntersectionMap, topics.INTERSECTION_MAP, qos.MAP_QOS)
-        spat_pub = p.publisher(t.SignalPhaseAndTiming, topics.SPAT, qos.SPAT_QOS)
-        obj_pub = p.publisher(t.TrackedObjectArray, topics.TRACKED_OBJECTS, qos.TRACKED_OBJECTS_QOS)
+        states_box, diag_box, map_pub, spat_pub, obj_pub = _perception_io(p)
         p.wait_for_subscribers(obj_pub, alive=node)
         p.wait_for_subscribers(spat_pub, alive=node)
 

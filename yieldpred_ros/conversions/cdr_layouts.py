@@ -205,17 +205,22 @@ def state_columns(states: Sequence[ApproachState]) -> dict[str, np.ndarray]:
     return out
 
 
+def _intention_pads(phase: int) -> tuple[int, int]:
+    """The padding before p_pass and before the reason's length in an Intention element that
+    starts ``phase`` bytes past an 8-byte boundary; the length sits ``22 + both`` bytes in."""
+    pad1 = -(phase + 4 + 1) % 8  # after vehicle_id, most_likely
+    pad2 = -(phase + 5 + pad1 + 16 + 1) % 4  # after p_pass, p_stop, source
+    return pad1, pad2
+
+
 def _intention_struct(phase: int, reason_len: int) -> struct.Struct:
     """One Intention element starting ``phase`` bytes past an 8-byte boundary (a 4-aligned
     start), with a reason of ``reason_len`` UTF-8 bytes."""
     key = (phase, reason_len)
     got = _INTENTION_STRUCTS.get(key)
     if got is None:
-        pos = phase + 4 + 1  # vehicle_id, most_likely
-        pad1 = -pos % 8
-        pos += pad1 + 16 + 1  # p_pass, p_stop, source
-        pad2 = -pos % 4
-        pos += pad2 + 4 + reason_len + 1  # length, bytes, NUL
+        pad1, pad2 = _intention_pads(phase)
+        pos = phase + 22 + pad1 + pad2 + 4 + reason_len + 1  # length, bytes, NUL
         pad3 = -pos % 8
         got = struct.Struct(f"<IB{pad1}xddB{pad2}xI{reason_len + 1}s{pad3}x5d")
         if reason_len <= 256:  # the model's reasons; a read of odd lengths builds, not caches
@@ -284,10 +289,7 @@ def intentions_from_cdr(data: bytes) -> tuple[float, str, list[IntentionEstimate
     out: list[IntentionEstimate] = []
     for _ in range(n):
         phase = r.align(4) % 8
-        pad1 = -(phase + 5) % 8  # vehicle_id, most_likely, then 8-aligned p_pass, p_stop, source
-        at = 5 + pad1 + 17
-        at += -(phase + at) % 4  # the reason's length
-        size = r.peek_uint32(at)
+        size = r.peek_uint32(22 + sum(_intention_pads(phase)))  # the reason's length, NUL too
         if size == 0:
             raise ValueError(f"CDR string of 0 bytes in intention {len(out)}")
         vid, _likely, p_pass, p_stop, source, _size, why, ye, tti, rv, v, a = r.unpack(
