@@ -360,6 +360,24 @@ def lon_linearise(
     close leader). ``feat`` = (v_min, v_blend, gap smoothing, headway floor).
     """
     n, nz = Mx.shape[0], z.shape[0]
+    J, bvv, bvx, bxx = _lon_jacobian(z, bx, Mx, bv, Mv, lead, s3, feat)
+    s33 = s3 * s3
+    cvx = Mv.T @ ((s33 * bvx).reshape((n, 1)) * Mx)
+    C = np.zeros((nz, nz))
+    C[:n, :n] = (
+        Mv.T @ ((s33 * bvv).reshape((n, 1)) * Mv) + cvx + cvx.T + Mx.T @ ((s33 * bxx).reshape((n, 1)) * Mx)
+    )
+    return J, C
+
+
+@njit(cache=True)
+def _lon_jacobian(
+    z: FloatArray, bx: FloatArray, Mx: FloatArray, bv: FloatArray, Mv: FloatArray, lead: FloatArray,
+    s3: float, feat: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """``lon_linearise``'s Jacobian and the 2x2 blocks its curvature is built from (the
+    convergence test needs only the Jacobian: the three n x n products are left to the caller)."""
+    n, nz = Mx.shape[0], z.shape[0]
     j = z[:n]
     x = bx + Mx @ j
     v = bv + Mv @ j
@@ -375,13 +393,7 @@ def lon_linearise(
     bvv, bvx, bxx = psd_2x2(dv * dv + phi * ddw * e, dv * dx + phi * dw * ex, dx * dx + phi * w * exx)
     J = np.zeros((n, nz))
     J[:, :n] = s3 * (dv.reshape((n, 1)) * Mv + dx.reshape((n, 1)) * Mx)
-    s33 = s3 * s3
-    cvx = Mv.T @ ((s33 * bvx).reshape((n, 1)) * Mx)
-    C = np.zeros((nz, nz))
-    C[:n, :n] = (
-        Mv.T @ ((s33 * bvv).reshape((n, 1)) * Mv) + cvx + cvx.T + Mx.T @ ((s33 * bxx).reshape((n, 1)) * Mx)
-    )
-    return J, C
+    return J, bvv, bvx, bxx
 
 
 @njit(cache=True)
@@ -404,9 +416,14 @@ def lat_residual(z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray) ->
 def lat_linearise(
     z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    n = Ml.shape[0]
-    J = (s5a * np.cos(psi0 + Ml @ z)).reshape((n, 1)) * Ml
+    J = _lat_jacobian(z, psi0, Ml, s5a)
     return J, J.T @ J
+
+
+@njit(cache=True)
+def _lat_jacobian(z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray) -> FloatArray:
+    n = Ml.shape[0]
+    return (s5a * np.cos(psi0 + Ml @ z)).reshape((n, 1)) * Ml
 
 
 @njit(cache=True)
@@ -435,13 +452,24 @@ def gn_qp(
     The KKT test uses the last QP's multipliers (the constraints are linear and z feasible),
     so convergence needs no confirming QP.
     """
-    grad = 2.0 * (Q @ z + q + J.T @ r) + lin
-    done = False
-    if check_kkt:
-        du = grad + lx + A.T @ la
-        done = np.abs(du).max() <= tol * max(1.0, np.abs(grad).max())
+    grad = _gn_grad(Q, q, lin, z, r, J)
+    done = check_kkt and _kkt_holds(grad, A, lx, la, tol)
     H = 2.0 * (Q + C)
     return H, grad - H @ z, done
+
+
+@njit(cache=True)
+def _gn_grad(
+    Q: FloatArray, q: FloatArray, lin: FloatArray, z: FloatArray, r: FloatArray, J: FloatArray
+) -> FloatArray:
+    return 2.0 * (Q @ z + q + J.T @ r) + lin
+
+
+@njit(cache=True)
+def _kkt_holds(grad: FloatArray, A: FloatArray, lx: FloatArray, la: FloatArray, tol: float) -> bool:
+    """Stationarity with the last QP's multipliers, to ``tol`` relative to the gradient."""
+    du = grad + lx + A.T @ la
+    return bool(np.abs(du).max() <= tol * max(1.0, np.abs(grad).max()))
 
 
 @njit(cache=True)
@@ -635,6 +663,17 @@ def _gn_linearise(
 
 
 @njit(cache=True)
+def _gn_jacobian(
+    kind: int, z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray, bx: FloatArray, Mx: FloatArray,
+    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """``_gn_linearise``'s Jacobian alone (the same arithmetic)."""
+    if kind == 1:
+        return _lat_jacobian(z, psi0, Ml, s5a)
+    return _lon_jacobian(z, bx, Mx, bv, Mv, lead, s3, feat)[0]
+
+
+@njit(cache=True)
 def gauss_newton_k(
     kind: int,
     Q: FloatArray,
@@ -689,13 +728,13 @@ def gauss_newton_k(
     f = merit(Q, q, lin, z, r)
     have_qp = False
     for it in range(1, max_iter + 1):
-        J, C = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
         if have_qp and have_warm:
-            H, g, done = gn_qp(Q, q, lin, z, r, J, C, A, lx, la, True, tol)
-            if done:
+            # converged? (``gn_qp``'s test; the curvature, most of a linearisation, only if not)
+            J = _gn_jacobian(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+            if _kkt_holds(_gn_grad(Q, q, lin, z, r, J), A, lx, la, tol):
                 return z, lx, la, 0, 1, it - 1, n_qp, n_retry
-        else:
-            H, g, _ = gn_qp(Q, q, lin, z, r, J, C, A, z, z, False, tol)
+        J, C = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+        H, g, _ = gn_qp(Q, q, lin, z, r, J, C, A, z, z, False, tol)
         x, lam, flag, rt = daqp_k(H, g, A, bu, bl, np.concatenate((lx, la)), have_warm, settings)
         n_qp += 1
         n_retry += rt
@@ -768,12 +807,13 @@ def solve_condensed_k(
     multiple-shooting layout. Returns x, y, v, a, psi, jerk, omega, slack, the longitudinal
     primal, row and bound multipliers, the lateral primal and multipliers (stage-major), and
     ``info`` = (lateral status, its QP flag, iterations, longitudinal status, flag, iterations,
-    QPs solved, warm starts retried cold) with the statuses of ``gauss_newton_k``.
+    QPs solved, warm starts retried cold, 1 if x, v and psi are all finite) with the statuses of
+    ``gauss_newton_k``.
     """
     n = Ml.shape[0]
     e1 = np.zeros(1)
     e2 = np.zeros((1, 1))
-    info = np.zeros(8, np.int64)
+    info = np.zeros(9, np.int64)
     # 1. lateral
     Ql, ql, lba_l, uba_l, lbx_l, ubx_l = lat_setup(psi0, w, MltMl, Ml_sum, lat_limits)
     c5 = w[4] / n
@@ -833,6 +873,7 @@ def solve_condensed_k(
     lat_primal[:, 0], lat_primal[:, 1] = omega, psi
     lat_lam = np.empty((n, 2))
     lat_lam[:, 0], lat_lam[:, 1] = lat_lx, lat_la
+    info[8] = 1 if (np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(psi).all()) else 0
     return (
         x, y, v, a, psi, jerk, omega, slack, primal, lam_g, lam_x, lat_primal.reshape(-1),
         lat_lam.reshape(-1), info,

@@ -816,10 +816,9 @@ class TrajectoryOptimizer:
         lon_ok = gn_status(int(info[3]), int(info[4]))
         warm_out = WarmStart((primal, lam_g, lam_x), (lat_primal, np.zeros(n), lat_lam))
         traj = {"x": x, "v": v, "a": a, "psi": psi, "jerk": jerk, "omega": omega, "slack": slack}
-        finite = bool(np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(psi).all())
         return _solution(
-            (x, y, v, a, psi), lat_ok, lon_ok, finite, int(info[2] + info[5]), time.perf_counter() - t0,
-            warm_out, lambda: self.full_cost(traj, inp),
+            (x, y, v, a, psi), lat_ok, lon_ok, bool(info[8]), int(info[2] + info[5]),
+            time.perf_counter() - t0, warm_out, lambda: self.full_cost(traj, inp),
         )  # fmt: skip
 
 
