@@ -49,7 +49,8 @@ class DriverLambdaConfig:
 
 def euclidean_distance(x1: FloatArray, y1: FloatArray, x2: FloatArray, y2: FloatArray) -> float:
     """ED of eq. (15): mean point-wise Euclidean distance."""
-    return float(np.mean(np.hypot(x1 - x2, y1 - y2)))
+    d = np.hypot(x1 - x2, y1 - y2)
+    return float(d.sum()) / d.size if d.size else math.nan  # np.mean's sum, without its overhead
 
 
 #: (lambda, past state, stamps of the window points) -> predicted (s, l) at those points
@@ -91,13 +92,12 @@ class DriverLambdaTracker:
         got = self._columns.get(vehicle_id)
         if got is None:
             hist = self._hist.get(vehicle_id, ())
-            n = len(hist)
-            t = np.fromiter((h.stamp_s for h in hist), dtype=np.float64, count=n)
-            v = np.fromiter((h.speed_mps for h in hist), dtype=np.float64, count=n)
-            rear = np.fromiter(
-                (-h.distance_to_stop_bar_m - h.length_m for h in hist), dtype=np.float64, count=n
-            )
-            got = self._columns[vehicle_id] = (t, v, rear)
+            rows = np.array(
+                [(h.stamp_s, h.speed_mps, -h.distance_to_stop_bar_m - h.length_m) for h in hist],
+                dtype=np.float64,
+            ).reshape(-1, 3)
+            cols = rows.T.copy()  # one block, each column contiguous
+            got = self._columns[vehicle_id] = (cols[0], cols[1], cols[2])
         return got
 
     def value(self, vehicle_id: int) -> float:

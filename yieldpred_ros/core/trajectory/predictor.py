@@ -45,6 +45,7 @@ from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import (
     ApproachState,
     FloatArray,
+    IntArray,
     Intention,
     IntentionEstimate,
     PredictedTrajectory,
@@ -298,6 +299,7 @@ class TrajectoryPredictor:
         # past warm starts per (vehicle, mode), oldest first: the lambda candidates start from
         # a state ``window_s`` old, and the solution made at that state is their warm start
         self._warm_hist: dict[tuple[int, int], deque[tuple[float, WarmStart]]] = {}
+        self._steps_cache: dict[int, FloatArray] = {}
         self._last_states: dict[int, ApproachState] = {}
         self.last_stats = PredictorStats()
         self.last_solve_ms: FloatArray = np.zeros(0)
@@ -732,11 +734,14 @@ class TrajectoryPredictor:
         # candidates of one update share their start state: each solve warm-starts from the
         # previous candidate's solution, the first from the prediction made at that state
         chain: list[WarmStart] = []
-        v_ref_now: list[float] = []  # the target seen now, the same for every candidate
 
-        def run(lam: float, start: ApproachState, stamps: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+        # and all of a problem but its weights: built for the first candidate, reused after
+        prepared: list[tuple[ApproachState, FloatArray, ProblemInput | None, IntArray]] = []
+
+        def prepare(start: ApproachState, stamps: FloatArray) -> tuple[ProblemInput | None, IntArray]:
+            k = np.clip(np.round((stamps - start.stamp_s) / dt).astype(np.int64) - 1, 0, n - 1)
             if self._bad_input(start, self.map.find(start.intersection_id, start.direction, start.movement)):
-                return None
+                return None, k
             lead = None
             if start.has_leader:
                 ht, hv, hs = self.lambdas.columns(start.leader_id)
@@ -753,10 +758,17 @@ class TrajectoryPredictor:
             v_ref = None
             if mode == Intention.PASS and self._reference.kind != "limit":
                 # lambda is chosen for the target the next prediction uses: the one seen now
-                if not v_ref_now:
-                    v_ref_now.append(self._reference_speed(start, self._v_lim(start), now_s))
-                v_ref = v_ref_now[0]
-            inp = self._problem(start, mode, lam, lead, slot, start.stamp_s, v_ref)
+                v_ref = self._reference_speed(start, self._v_lim(start), now_s)
+            lam0 = self.lambdas.value(start.vehicle_id)
+            return self._problem(start, mode, lam0, lead, slot, start.stamp_s, v_ref), k
+
+        def run(lam: float, start: ApproachState, stamps: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+            if not prepared or prepared[0][0] is not start or prepared[0][1] is not stamps:
+                prepared[:] = [(start, stamps, *prepare(start, stamps))]
+            _start, _stamps, base, k = prepared[0]
+            if base is None:
+                return None
+            inp = replace(base, weights=self.weights.effective(mode, lam, green=self._green_weights(start)))
             if self._standing(inp):
                 return np.full(len(stamps), inp.x0), np.full(len(stamps), inp.y0)
             warm = chain[-1] if chain else self._past_warm(start.vehicle_id, mode, start.stamp_s)
@@ -764,7 +776,6 @@ class TrajectoryPredictor:
             if not sol.success:
                 return None
             chain.append(sol.warm)
-            k = np.clip(np.round((stamps - start.stamp_s) / dt).astype(int) - 1, 0, n - 1)
             return sol.x[k], sol.y[k]
 
         return run
@@ -852,7 +863,7 @@ class TrajectoryPredictor:
             probability=float(p),
             driver_lambda=float(lam),
             dt_s=dt,
-            t_s=(st.stamp_s - now_s) + dt * np.arange(1, n + 1, dtype=np.float64),
+            t_s=(st.stamp_s - now_s) + self._steps_s(n),
             x_m=x_m,
             y_m=y_m,
             distance_to_stop_bar_m=-s,
@@ -862,6 +873,14 @@ class TrajectoryPredictor:
             fallback=fallback,
             status=status,
         )
+
+    def _steps_s(self, n: int) -> FloatArray:
+        """``dt * (1..n)``, built once (read-only)."""
+        got = self._steps_cache.get(n)
+        if got is None:
+            got = self._steps_cache[n] = self.config.optimizer.dt_s * np.arange(1, n + 1, dtype=np.float64)
+            got.setflags(write=False)
+        return got
 
     def _combined(
         self,

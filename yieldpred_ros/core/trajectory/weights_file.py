@@ -52,12 +52,26 @@ class TrajectoryWeights:
     theta_green: tuple[float, ...] | None = None
     """Pass-mode weights for driving on green (``green.py``); None in files without them."""
     normalisers_green: tuple[float, ...] | None = None
+    _effective: dict[tuple[int, float, bool], FloatArray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """``effective`` by (mode, lambda, green): a cycle asks for a few distinct values, ~600 times."""
 
     def effective(self, mode: Intention, driver_lambda: float = 0.5, green: bool = False) -> FloatArray:
         """Optimiser weights: theta / normaliser, mode's features only, lambda applied.
 
         ``green``: the vehicle is on green or past the stop bar; its pass mode then uses
-        theta_green where the file has it."""
+        theta_green where the file has it. The array is shared by every caller: read-only."""
+        key = (int(mode), float(driver_lambda), bool(green))
+        got = self._effective.get(key)
+        if got is None:
+            got = self._effective_uncached(mode, driver_lambda, green)
+            got.setflags(write=False)
+            if len(self._effective) < 4096:  # lambdas are few; any float is accepted
+                self._effective[key] = got
+        return got
+
+    def _effective_uncached(self, mode: Intention, driver_lambda: float, green: bool) -> FloatArray:
         if mode == Intention.STOP:
             theta, norm, mask = self.theta_stop, self.normalisers_stop, STOP_MASK
         elif green and self.theta_green is not None and self.normalisers_green is not None:
