@@ -63,6 +63,6 @@
     publish_predicted_objects: true  # Autoware PredictedObjects on predicted_objects
     # red-light-running warnings on red_light_warnings (issue 15)
     red_light_file: ""        # empty: red_light.json beside the models (prior parameters if absent)
-    red_light_threshold: 0.5  # publish a warning at or above this probability
+    red_light_threshold: 0.7  # publish a warning at or above this probability (chosen on development runs: core/red_light.py)
     all_red_clearance_m: 20.0 # a warned vehicle has cleared this far past the bar (plus its length) [m]
     all_red_max_extension_s: 3.0  # cap on the advised all-red extension [s]

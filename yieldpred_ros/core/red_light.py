@@ -64,8 +64,15 @@ with the missing ones at 0 (their behaviour)."""
 _ADDED_IN = {"brake_rule_coef": 2, "brake_speed_ratio_coef": 3}
 """The version that added each parameter (absent from older files)."""
 RED_LIGHT_FILE = "red_light.json"
-DEFAULT_WARNING_THRESHOLD = 0.5
-"""Default probability at which a warning is published (node parameter) and scored."""
+DEFAULT_WARNING_THRESHOLD = 0.7
+"""Default probability at which a warning is published (node parameter ``red_light_threshold``)
+and scored. Chosen by a criterion fixed before the runs were seen: the highest F1 at a 1 s lead,
+pooled over three 90-minute development runs (seeds 23, 24, 25; 150 events; models trained on
+seed 21), ties to the lower threshold (``tools/red_light_threshold.py``). There 0.7 gave recall
+78.0 % / precision 66.9 % (117 of 150 in time, 175 alarms), 0.5 gave 81.3 % / 60.4 % (122, 202),
+exactly the naive rule's counts. The F1 curve is flat (0.69-0.72 from 0.45 to 0.8): with red-light
+models trained by an earlier commit on the same run the criterion gave 0.6. An encounter is
+warned at its highest probability over its 0.5 s predictions, so a per-prediction 0.5 over-warns."""
 PRIOR_BRAKE_MPS2 = 4.5
 """Prior 50 % point of the stopping logistic [m/s^2], used only when the training bag has too
 few runners to fit it: an assumed hard-but-plausible braking level (about 0.45 g), not a

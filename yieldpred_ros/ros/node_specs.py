@@ -10,6 +10,7 @@ importing the nodes. Ranges and descriptions are what ``ros2 param describe`` sh
 
 from __future__ import annotations
 
+from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD
 from yieldpred_ros.ros.params import ParamSpec, common_specs
 
 PERCEPTION_NODE = "perception_input"
@@ -254,7 +255,11 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         read_only=True,
     ),
     ParamSpec(
-        "red_light_threshold", 0.5, "publish a red-light warning at or above this probability", 0.01, 1.0
+        "red_light_threshold",
+        DEFAULT_WARNING_THRESHOLD,
+        "publish a red-light warning at or above this probability",
+        0.01,
+        1.0,
     ),
     ParamSpec(
         "all_red_clearance_m",

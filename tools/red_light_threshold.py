@@ -1,0 +1,98 @@
+"""The red-light warning threshold on pooled development runs (not a test; issue 15).
+
+For each development bag (never the test run): the stages' rows of every vehicle facing yellow
+or red (as ``evaluate --red-light-only`` builds them), the risk model of ``--models`` scored at
+every threshold 0.05, 0.10, ..., 0.95 and the two rules at their fitted constants. Counts are
+pooled over the bags (true positives, alarms, events), and the threshold with the highest F1
+at ``--min-lead`` is printed (ties: the lower threshold). That is the criterion
+``core.red_light.DEFAULT_WARNING_THRESHOLD`` was chosen by, fixed before the runs were seen.
+
+    .venv/bin/python tools/red_light_threshold.py --models MODELS --bag DEV_BAG [DEV_BAG ...]
+
+The figures in ``core/red_light.py`` come from models trained on a 30-minute corridor (seed 21)
+and three 90-minute development runs (seeds 23, 24, 25), made as ``tools/red_light_study.sh``
+makes its runs (``yieldpred simulate --minutes 90 --seed S`` then ``yieldpred convert``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from yieldpred_ros import workflow
+from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD, naive_rule, time_to_bar_rule
+from yieldpred_ros.evaluation.red_light import MIN_LEAD_S, _probabilities, metrics_at, prepare, score_units
+
+THRESHOLDS = [round(float(q), 2) for q in np.arange(0.05, 1.0, 0.05)]
+
+
+def f1(tp: int, alarms: int, events: int) -> float:
+    r = tp / events if events else 0.0
+    p = tp / alarms if alarms else 0.0
+    return 2 * r * p / (r + p) if r + p > 0 else 0.0
+
+
+def row(tp: int, alarms: int, events: int) -> str:
+    r, p = tp / max(events, 1), tp / max(alarms, 1)
+    return f"{r:6.3f}  {p:7.3f}  {f1(tp, alarms, events):6.3f}   ({tp}/{alarms}/{events})"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--models", type=Path, required=True, help="directory written by `yieldpred train`")
+    ap.add_argument("--bag", type=Path, nargs="+", required=True, help="development replay bag(s)")
+    ap.add_argument("--min-lead", type=float, default=MIN_LEAD_S, help="lead time an event needs [s]")
+    ap.add_argument("--out", type=Path, default=None, help="write the pooled table as JSON")
+    args = ap.parse_args()
+    model = workflow.load_intention(args.models)
+    weights = workflow.load_trajectory(args.models)
+    params = workflow.load_red_light(args.models)
+    pooled = {q: [0, 0, 0] for q in THRESHOLDS}
+    rules: dict[str, list[int]] = {"naive": [0, 0, 0], "time_to_bar": [0, 0, 0]}
+    per_bag: list[dict[str, Any]] = []
+    for bag in args.bag:
+        ds = workflow.load_episodes([bag], False)[0][0]
+        prep = prepare(ds, model, weights, params, progress=True)
+        stamps = [r.state.stamp_s for r in prep.rows]
+        scored = score_units(prep.encounters, stamps, prep.unit, _probabilities(prep, params), args.min_lead)
+        for q in THRESHOLDS:
+            m = metrics_at(scored, q, prep.approach_hours)
+            for k, key in enumerate(("n_true_positive", "n_alarms", "n_events")):
+                pooled[q][k] += int(m[key])
+        for name, rule in (("naive", naive_rule), ("time_to_bar", time_to_bar_rule)):
+            probs = [float(rule(r.state, params)) for r in prep.rows]
+            m = metrics_at(score_units(prep.encounters, stamps, prep.unit, probs, args.min_lead), 0.5, 1.0)
+            for k, key in enumerate(("n_true_positive", "n_alarms", "n_events")):
+                rules[name][k] += int(m[key])
+        n_events = sum(e.event for e in prep.encounters)
+        per_bag.append({"bag": str(bag), "n_events": int(n_events), "approach_hours": prep.approach_hours})
+        print(f"{bag}: {n_events} events, {prep.approach_hours:.1f} approach-hours", flush=True)
+    best = max(THRESHOLDS, key=lambda q: (round(f1(*pooled[q]), 9), -q))
+    print(f"\npooled over {len(args.bag)} bag(s), min lead {args.min_lead} s")
+    print("threshold  recall  precision    F1   (warned in time / alarms / events)")
+    for q in THRESHOLDS:
+        tp, al, ev = pooled[q]
+        mark = "  <- highest F1" if q == best else ("  (default)" if q == DEFAULT_WARNING_THRESHOLD else "")
+        print(f"   {q:4.2f}    {row(tp, al, ev)}{mark}")
+    for name, (tp, al, ev) in rules.items():
+        print(f"{name:>11s}  {row(tp, al, ev)}")
+    if args.out is not None:
+        keys = ("n_true_positive", "n_alarms", "n_events")
+        doc = {
+            "bags": per_bag,
+            "min_lead_s": args.min_lead,
+            "model": {str(q): dict(zip(keys, pooled[q], strict=True)) for q in THRESHOLDS},
+            "rules": {k: dict(zip(keys, v, strict=True)) for k, v in rules.items()},
+            "highest_f1_threshold": best,
+        }
+        args.out.write_text(json.dumps(doc, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
