@@ -372,15 +372,12 @@ def main() -> int:
     if "train" not in args.skip:
         weights, res["train"] = bench_train(args.train_trajectories, [101, 102, 103])
         print("train", json.dumps(res["train"]), flush=True)
-    # the cycle before the IPOPT reference of the solve case: IPOPT's linear solver leaves
+    # every cycle before the IPOPT reference of the solve case: IPOPT's linear solver leaves
     # threads that spin after it returns, and the next ~0.2 s of any work ran up to 2 x slower
     # (cold cycle 183-193 ms after it, 96 ms before it, the same code and weights)
     if "cycle" not in args.skip:
         res["cycle"] = bench_cycle(weights, args.vehicles)
         print("cycle", json.dumps(res["cycle"]), flush=True)
-    if "solve" not in args.skip:
-        res["solve"] = bench_solve(weights, args.problems)
-        print("solve", json.dumps(res["solve"]), flush=True)
     if "compiled" not in args.skip:
         res["compiled"] = bench_compiled(weights, args.vehicles)
         print("compiled", json.dumps(res["compiled"]), flush=True)
@@ -390,6 +387,11 @@ def main() -> int:
     if "uncertainty" not in args.skip:
         res["uncertainty"] = bench_uncertainty(weights, args.vehicles)
         print("uncertainty", json.dumps(res["uncertainty"]), flush=True)
+    # last: after IPOPT (see above) one run's uncertainty case timed its one cycle at 173 ms (89 ms
+    # in the cycle case, 88 ms with the solve case skipped), so its share of 4.3 % flattered
+    if "solve" not in args.skip:
+        res["solve"] = bench_solve(weights, args.problems)
+        print("solve", json.dumps(res["solve"]), flush=True)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "bench_trajectory.json").write_text(json.dumps(res, indent=1))
