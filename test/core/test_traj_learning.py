@@ -10,7 +10,7 @@ import pytest
 
 from yieldpred_ros.core.errors import InputDataError, ModelFileError
 from yieldpred_ros.core.trajectory.driver_lambda import DriverLambdaTracker
-from yieldpred_ros.core.trajectory.features import PASS_MASK
+from yieldpred_ros.core.trajectory.features import PASS_MASK, STOP_MASK
 from yieldpred_ros.core.trajectory.irl import Demonstration, IrlConfig, leader_rear_future, learn_mode
 from yieldpred_ros.core.trajectory.optimizer import ProblemInput, TrajectoryOptimizer
 from yieldpred_ros.core.trajectory.queue import QueueConfig, launch_step, queue_slot, red_end_time
@@ -84,6 +84,21 @@ def test_traj_lambda_scale_half_is_identity() -> None:
     np.testing.assert_allclose(lambda_scale(0.5), np.ones(6))
     s = lambda_scale(0.8)
     assert s[0] == pytest.approx(1.6) and s[5] == pytest.approx(1.6) and s[1] == pytest.approx(0.4)
+
+
+def test_traj_effective_weights_are_cached_read_only_and_exact() -> None:
+    """The cache returns one shared array per (mode, lambda, green), equal to theta / normaliser
+    x mask x lambda scale, that no caller can change under the others."""
+    w = TrajectoryWeights.default()
+    a = w.effective(Intention.STOP, 0.8)
+    assert w.effective(Intention.STOP, 0.8) is a
+    assert w.effective(Intention.STOP, 0.65) is not a
+    assert w.effective(Intention.PASS, 0.8) is not a
+    expect = np.asarray(w.theta_stop) / np.asarray(w.normalisers_stop) * STOP_MASK * lambda_scale(0.8)
+    np.testing.assert_array_equal(a, expect)
+    with pytest.raises(ValueError):
+        a[0] = 1.0
+    np.testing.assert_array_equal(w.effective(Intention.STOP, 0.8), expect)
 
 
 def test_traj_lambda_tracker_picks_closest_and_expires() -> None:

@@ -27,3 +27,18 @@ def test_noisy_tracker_overlay_changes_only_the_combination_and_the_launch() -> 
     assert noisy.ca_blend == base.ca_blend and noisy.optimizer == base.optimizer
     assert base.launch_reference and base.launch_blend
     assert not noisy.launch_reference and not noisy.launch_blend
+
+
+def test_shipped_params_warn_at_the_documented_red_light_threshold() -> None:
+    """config/yieldpred.yaml, the node's declared default and the scored default are one value
+    (chosen on development runs, core/red_light.py): a file that drifts would publish warnings at
+    a threshold no figure in the README was measured at."""
+    import yaml
+
+    from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD
+
+    doc = yaml.safe_load((CONFIG / "yieldpred.yaml").read_text())
+    section = next(v for k, v in doc.items() if k.endswith("trajectory"))
+    assert section["ros__parameters"]["red_light_threshold"] == DEFAULT_WARNING_THRESHOLD
+    spec = next(s for s in node_specs.TRAJECTORY_SPECS if s.name == "red_light_threshold")
+    assert spec.default == DEFAULT_WARNING_THRESHOLD
