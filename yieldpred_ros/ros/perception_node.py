@@ -50,6 +50,9 @@ SPECS = node_specs.PERCEPTION_SPECS
 
 #: association reason categories that mean the input itself was malformed (WARN), as opposed to
 #: a well-formed vehicle that is simply not on a served approach (counted, not warned about)
+MAX_PENDING_FRAMES = 100
+"""Frames held for their SPaT or the first map beyond this many are let go, the oldest first
+(10 s of frames at 10 Hz; ``spat_wait_s`` and ``map_wait_s`` default to far less)."""
 _MALFORMED_PREFIXES = ("non-finite", "negative", "non-positive", "invalid")
 
 
@@ -376,7 +379,7 @@ class PerceptionInputNode(YieldpredNode):
             ready = (
                 self._spat.covers(frame.stamp_s, self._served())
                 or time.monotonic() - arrived >= wait_s
-                or len(self._pending) > 100
+                or len(self._pending) > MAX_PENDING_FRAMES
             )
             if not ready:
                 return
@@ -384,12 +387,14 @@ class PerceptionInputNode(YieldpredNode):
             self._associate(frame)
 
     def _drop_unmapped(self) -> None:
-        """Frames that have waited ``map_wait_s`` for the first map (or beyond the queue's 100)
-        are dropped, counted on /diagnostics."""
+        """Frames that have waited ``map_wait_s`` for the first map (or beyond
+        ``MAX_PENDING_FRAMES``) are dropped, counted on /diagnostics."""
         wait_s = float(self._params.values["map_wait_s"])
         now = time.monotonic()
         dropped = 0
-        while self._pending and (now - self._pending[0][1] >= wait_s or len(self._pending) > 100):
+        while self._pending and (
+            now - self._pending[0][1] >= wait_s or len(self._pending) > MAX_PENDING_FRAMES
+        ):
             self._pending.popleft()
             dropped += 1
         if dropped:
