@@ -37,6 +37,7 @@ import numpy as np
 
 from yieldpred_ros import cdr
 from yieldpred_ros.conversions import MessageTypes, header_to_msg, time_from_msg, time_to_msg
+from yieldpred_ros.conversions.messages import stamp_parts
 from yieldpred_ros.core.geometry import IntersectionMap
 from yieldpred_ros.core.types import (
     ApproachState,
@@ -321,10 +322,9 @@ def predicted_objects_to_cdr(
     pose_cov, twist_cov, accel_cov = _diagonals(sigma)
     vehicles = _vehicles(states, predictions)
     w = cdr.Writer()
-    micros = round(stamp_s * 1e6)  # as conversions.time_to_msg
-    sec, rem = divmod(micros, 1_000_000)
-    w.int32(int(sec))
-    w.uint32(int(rem) * 1000)
+    sec, nanosec = stamp_parts(stamp_s)
+    w.int32(sec)
+    w.uint32(nanosec)
     w.string(frame_id)
     w.uint32(len(vehicles))
     step_sec, step_nsec = divmod(round(TIME_STEP_S * 1e9), 1_000_000_000)

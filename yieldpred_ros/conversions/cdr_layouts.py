@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from yieldpred_ros import cdr
-from yieldpred_ros.conversions.messages import _YP, _object_class, _u8, _u32
+from yieldpred_ros.conversions.messages import _YP, _object_class, _u8, _u32, stamp_parts
 from yieldpred_ros.core.types import (
     ApproachState,
     Intention,
@@ -86,10 +86,9 @@ def _read_header(r: cdr.Reader) -> tuple[float, str]:
 
 
 def _write_header(w: cdr.Writer, stamp_s: float, frame_id: str) -> None:
-    micros = round(stamp_s * 1e6)  # as time_to_msg
-    sec, rem = divmod(micros, 1_000_000)
-    w.int32(int(sec))
-    w.uint32(int(rem) * 1000)
+    sec, nanosec = stamp_parts(stamp_s)
+    w.int32(sec)
+    w.uint32(nanosec)
     w.string(frame_id)
 
 

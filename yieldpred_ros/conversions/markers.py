@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from yieldpred_ros import cdr
+from yieldpred_ros.conversions.messages import stamp_parts
 from yieldpred_ros.core.types import (
     FloatArray,
     IntArray,
@@ -89,13 +90,8 @@ def marker_specs(
 
 
 def _header(stamp_s: float, frame_id: str) -> MarkerSpec:
-    micros = round(stamp_s * 1e6)  # as messages.time_to_msg
-    sec, rem = divmod(micros, 1_000_000)
-    return {
-        "header.stamp.sec": int(sec),
-        "header.stamp.nanosec": int(rem) * 1000,
-        "header.frame_id": frame_id,
-    }
+    sec, nanosec = stamp_parts(stamp_s)
+    return {"header.stamp.sec": sec, "header.stamp.nanosec": nanosec, "header.frame_id": frame_id}
 
 
 def _deletes(head: MarkerSpec, keys: Iterable[tuple[str, int]]) -> list[MarkerSpec]:

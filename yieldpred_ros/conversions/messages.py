@@ -93,14 +93,20 @@ def typestore_namespace(store: Any) -> MessageTypes:
 # --- time and header ------------------------------------------------------------------
 
 
-def time_to_msg(stamp_s: float, types: MessageTypes) -> Any:
-    """Seconds to builtin_interfaces/Time, rounded to the microsecond.
+def stamp_parts(stamp_s: float) -> tuple[int, int]:
+    """Seconds to builtin_interfaces/Time's (sec, nanosec), rounded to the microsecond: the one
+    rounding of every stamp written (rclpy messages, CDR bytes, markers).
 
     An epoch-sized double carries ~0.2 us of noise; rounding keeps 0.1 s frames exact.
     """
-    micros = round(stamp_s * 1e6)
-    sec, rem = divmod(micros, 1_000_000)
-    return types.Time(sec=int(sec), nanosec=int(rem) * 1000)
+    sec, rem = divmod(round(stamp_s * 1e6), 1_000_000)
+    return int(sec), int(rem) * 1000
+
+
+def time_to_msg(stamp_s: float, types: MessageTypes) -> Any:
+    """Seconds to builtin_interfaces/Time (``stamp_parts``)."""
+    sec, nanosec = stamp_parts(stamp_s)
+    return types.Time(sec=sec, nanosec=nanosec)
 
 
 def time_from_msg(msg: Any) -> float:
