@@ -50,3 +50,40 @@ def test_a_broken_red_light_file_is_refused_before_any_work(tmp_path: Path) -> N
         evaluate_models(SAMPLE, models, tmp_path / "r.json", None, red_light_only=True, progress=False)
     assert "red_light.json" in str(exc.value) and "\n" not in str(exc.value)
     assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.slow
+def test_the_threshold_tool_counts_what_evaluate_scores(tmp_path: Path) -> None:
+    """tools/red_light_threshold.py (how the default threshold was chosen) gives, threshold by
+    threshold, the recall and precision of `evaluate --red-light-only`'s curve on the same bag,
+    and the naive rule's figures; its choice is the highest F1 of its own table."""
+    import subprocess
+    import sys
+
+    report, table = tmp_path / "report.json", tmp_path / "table.json"
+    args = ["evaluate", "--bag", str(SAMPLE), "--models", str(MODELS), "--report", str(report),
+            "--red-light-only", "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    tool = [sys.executable, str(REPO / "tools" / "red_light_threshold.py"), "--models", str(MODELS),
+            "--bag", str(SAMPLE), "--out", str(table)]  # fmt: skip
+    done = subprocess.run(tool, capture_output=True, text=True, check=False, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rl = json.loads(report.read_text())["red_light_running"]
+    doc = json.loads(table.read_text())
+    curve = rl["pr_curve"]
+    assert [float(q) for q in doc["model"]] == curve["threshold"]
+    for q, recall, precision in zip(curve["threshold"], curve["recall"], curve["precision"], strict=True):
+        c = doc["model"][str(q)]
+        assert c["n_events"] == rl["n_events"] > 0
+        assert c["n_true_positive"] / c["n_events"] == pytest.approx(recall)
+        if c["n_alarms"]:
+            assert c["n_true_positive"] / c["n_alarms"] == pytest.approx(precision)
+    naive = doc["rules"]["naive"]
+    assert naive["n_true_positive"] / naive["n_events"] == pytest.approx(rl["baselines"]["naive"]["recall"])
+
+    def f1(c: dict[str, int]) -> float:
+        tp, al, ev = c["n_true_positive"], c["n_alarms"], c["n_events"]
+        return 2 * tp / (al + ev) if al + ev else 0.0
+
+    best = max(f1(c) for c in doc["model"].values())
+    assert f1(doc["model"][str(doc["highest_f1_threshold"])]) == pytest.approx(best)
