@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,15 +27,22 @@ import numpy as np
 
 from yieldpred_ros import workflow
 from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD, naive_rule, time_to_bar_rule
-from yieldpred_ros.evaluation.red_light import MIN_LEAD_S, _probabilities, metrics_at, prepare, score_units
+from yieldpred_ros.evaluation.red_light import (
+    MIN_LEAD_S,
+    _f1,
+    _probabilities,
+    metrics_at,
+    prepare,
+    score_units,
+)
 
 THRESHOLDS = [round(float(q), 2) for q in np.arange(0.05, 1.0, 0.05)]
 
 
 def f1(tp: int, alarms: int, events: int) -> float:
-    r = tp / events if events else 0.0
-    p = tp / alarms if alarms else 0.0
-    return 2 * r * p / (r + p) if r + p > 0 else 0.0
+    """``evaluate``'s F1 (0 where recall or precision is undefined) of pooled counts."""
+    recall = tp / events if events else math.nan
+    return _f1({"recall": recall, "precision": tp / alarms if alarms else math.nan})
 
 
 def row(tp: int, alarms: int, events: int) -> str:
@@ -66,7 +74,8 @@ def main() -> int:
                 pooled[q][k] += int(m[key])
         for name, rule in (("naive", naive_rule), ("time_to_bar", time_to_bar_rule)):
             probs = [float(rule(r.state, params)) for r in prep.rows]
-            m = metrics_at(score_units(prep.encounters, stamps, prep.unit, probs, args.min_lead), 0.5, 1.0)
+            scored_rule = score_units(prep.encounters, stamps, prep.unit, probs, args.min_lead)
+            m = metrics_at(scored_rule, 0.5, prep.approach_hours)
             for k, key in enumerate(("n_true_positive", "n_alarms", "n_events")):
                 rules[name][k] += int(m[key])
         n_events = sum(e.event for e in prep.encounters)

@@ -655,22 +655,18 @@ def _gn_residual(
 @njit(cache=True)
 def _gn_linearise(
     kind: int, z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray, bx: FloatArray, Mx: FloatArray,
-    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray,
+    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray, curvature: bool,
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """(Jacobian, curvature) of the sub-problem's residual; without ``curvature`` the Jacobian
+    alone (the same arithmetic) and an empty curvature: the convergence test needs no more."""
+    if not curvature:
+        none = np.zeros((0, 0))
+        if kind == 1:
+            return _lat_jacobian(z, psi0, Ml, s5a), none
+        return _lon_jacobian(z, bx, Mx, bv, Mv, lead, s3, feat)[0], none
     if kind == 1:
         return lat_linearise(z, psi0, Ml, s5a)
     return lon_linearise(z, bx, Mx, bv, Mv, lead, s3, feat)
-
-
-@njit(cache=True)
-def _gn_jacobian(
-    kind: int, z: FloatArray, psi0: float, Ml: FloatArray, s5a: FloatArray, bx: FloatArray, Mx: FloatArray,
-    bv: FloatArray, Mv: FloatArray, lead: FloatArray, s3: float, feat: FloatArray,
-) -> FloatArray:  # fmt: skip
-    """``_gn_linearise``'s Jacobian alone (the same arithmetic)."""
-    if kind == 1:
-        return _lat_jacobian(z, psi0, Ml, s5a)
-    return _lon_jacobian(z, bx, Mx, bv, Mv, lead, s3, feat)[0]
 
 
 @njit(cache=True)
@@ -730,10 +726,10 @@ def gauss_newton_k(
     for it in range(1, max_iter + 1):
         if have_qp and have_warm:
             # converged? (``gn_qp``'s test; the curvature, most of a linearisation, only if not)
-            J = _gn_jacobian(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+            J, _ = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, False)
             if _kkt_holds(_gn_grad(Q, q, lin, z, r, J), A, lx, la, tol):
                 return z, lx, la, 0, 1, it - 1, n_qp, n_retry
-        J, C = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat)
+        J, C = _gn_linearise(kind, z, psi0, Ml, s5a, bx, Mx, bv, Mv, lead, s3, feat, True)
         H, g, _ = gn_qp(Q, q, lin, z, r, J, C, A, z, z, False, tol)
         x, lam, flag, rt = daqp_k(H, g, A, bu, bl, np.concatenate((lx, la)), have_warm, settings)
         n_qp += 1
