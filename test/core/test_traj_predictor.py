@@ -513,3 +513,58 @@ def test_traj_a_queue_head_launching_on_green_is_predicted_to_go(scene: Syntheti
     # a standing vehicle not accelerating is not launched
     hist[-1] = dataclasses.replace(hist[-1], speed_mps=0.0, accel_mps2=0.1)
     assert travelled() == pytest.approx(travelled(launch_reference=False, launch_blend=False), abs=1e-6)
+
+
+def test_traj_past_the_bar_a_moving_vehicle_keeps_its_heading(scene: SyntheticScene) -> None:
+    """Inside the junction the approach's axis is not the road (a turning vehicle): the solved
+    path keeps its step lengths but runs along the vehicle's heading; before the bar, and with
+    ``past_bar_heading`` off, the path is the optimiser's (steering back to the axis)."""
+    t = next(
+        ts
+        for ts in np.arange(5.0, 75.0, 0.5)
+        if any(s.distance_to_stop_bar_m < -2.0 and s.speed_mps > 3.0 for s in _states(scene, ts))
+    )
+    psi0 = 0.25
+    states = [
+        dataclasses.replace(s, heading_rel_rad=psi0) if s.distance_to_stop_bar_m < 0 else s
+        for s in _states(scene, t)
+    ]
+    past = next(s for s in states if s.distance_to_stop_bar_m < -2.0 and s.speed_mps > 3.0)
+    ap = scene.map.find(past.intersection_id, past.direction, past.movement)
+
+    def run(on: bool) -> dict[tuple[int, int], object]:
+        pred = TrajectoryPredictor(
+            TrajectoryWeights.default(), scene.map, PredictorConfig(past_bar_heading=on, update_lambda=False)
+        )
+        return {(tj.vehicle_id, int(tj.mode)): tj for tj in pred.predict(states, {}, t)}
+
+    on, off = run(True), run(False)
+    assert on.keys() == off.keys()
+    # moved: the moving vehicles past the bar, and (through the leader's path) their followers
+    moved = {s.vehicle_id for s in states if s.distance_to_stop_bar_m < 0.0 and s.speed_mps >= 0.3}
+    for _ in states:
+        moved |= {s.vehicle_id for s in states if s.has_leader and s.leader_id in moved}
+    assert len(moved) < len(states)
+    for key, tj in on.items():
+        if key[0] not in moved:
+            assert np.array_equal(tj.x_m, off[key].x_m) and np.array_equal(tj.y_m, off[key].y_m)
+    tj, ref = on[(past.vehicle_id, int(Intention.PASS))], off[(past.vehicle_id, int(Intention.PASS))]
+    assert not tj.fallback and not ref.fallback
+    np.testing.assert_allclose(tj.heading_rad - ap.heading_rad, psi0, atol=1e-12)
+    assert abs(ref.heading_rad[-1] - ap.heading_rad) < psi0  # the optimiser steers back to the axis
+
+    def front(traj: object) -> tuple[np.ndarray, np.ndarray]:
+        s_c, l_c = ap.to_road(traj.x_m, traj.y_m)
+        psi = traj.heading_rad - ap.heading_rad
+        half = past.length_m / 2
+        return s_c + half * np.cos(psi), l_c + half * np.sin(psi)
+
+    s_on, l_on = front(tj)
+    s_off, l_off = front(ref)
+    x0, y0 = -past.distance_to_stop_bar_m, past.lateral_offset_m
+    np.testing.assert_allclose(l_on - y0, math.tan(psi0) * (s_on - x0), atol=1e-6)
+
+    def steps(s: np.ndarray, lat: np.ndarray) -> np.ndarray:
+        return np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
+
+    np.testing.assert_allclose(steps(s_on, l_on), steps(s_off, l_off), atol=1e-6)

@@ -231,6 +231,13 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         "are noise)",
     ),
     ParamSpec(
+        "past_bar_heading",
+        False,
+        "past the stop bar (inside the junction) a moving vehicle's path runs along its own "
+        "heading, not the approach's axis (turning vehicles): for trackers that measure "
+        "orientation; headings derived from the motion make it worse",
+    ),
+    ParamSpec(
         "horizon_s",
         3.0,
         "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "

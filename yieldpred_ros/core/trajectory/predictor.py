@@ -130,6 +130,21 @@ class PredictorConfig:
     m); seed 6 of the other corridor 0.483, 0.122 m (constant acceleration 0.127 m on standing
     vehicles, which it beat before); the real CommonRoad clips every vehicle 1.039 -> 1.006 m,
     moving 1.684 -> 1.634 m (constant velocity 1.860 m)."""
+    past_bar_heading: bool = False
+    """Past the stop bar (inside the junction, where the approach's axis no longer describes the
+    road: turning vehicles), a moving vehicle's solved path keeps its step lengths but is laid
+    along the vehicle's current heading, as constant velocity does; False (default): along the
+    approach's axis, where the optimiser's heading cost steers it back. For trackers that
+    measure orientation. On the real CommonRoad clips (measured orientations;
+    ``tools/dev_breakdown.py`` on ``real_check``'s bags), 22 of the 98 moving predictions past
+    the bar turn more than 0.2 rad in 3 s, and the approach's axis put them 3.1 m off sideways
+    on average (constant velocity 1.9 m): moving vehicles 1.634 -> 1.596 m (constant velocity
+    1.860 m). On the simulator, whose headings come from the motion (NGSIM files have none),
+    it is worse (development replay seed 4, first 10 minutes, every vehicle 0.536 -> 0.541 m;
+    with the ``ngsim`` noise 1.194 -> 1.212 m): a heading from motion lags the turn and carries
+    the position noise (its sign matched the coming turn's in 53 % of such predictions), so it
+    is off by default. Following the heading's rate of turn was worse on the real clips too
+    (1.659 m)."""
     cannot_stop_passes: bool = True
     """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
@@ -517,7 +532,8 @@ class TrajectoryPredictor:
                         self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         status = "ok" if self.signal_known(st) else NO_SIGNAL_STATUS
                         path = self._combined(st, ap, mode, sol.x, sol.y, sol.v, sol.a)
-                        traj = self._to_msg(st, ap, mode, p, lam, now_s, *path, sol.psi, status=status)
+                        path, psi = self._along_heading(st, path, sol.psi)
+                        traj = self._to_msg(st, ap, mode, p, lam, now_s, *path, psi, status=status)
                     else:
                         self._warm.pop(key, None)
                         traj = self._fallback(st, ap, mode, p, lam, now_s, f"solver: {sol.status}")
@@ -919,6 +935,22 @@ class TrajectoryPredictor:
             -st.distance_to_stop_bar_m, st.lateral_offset_m, v0, a0, st.heading_rel_rad, w, dt,
             mode == Intention.STOP,
         )  # fmt: skip
+
+    def _along_heading(
+        self, st: ApproachState, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray], psi: FloatArray
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, FloatArray], FloatArray]:
+        """``path`` (s, l, v, a) past the bar laid along the vehicle's heading with its step
+        lengths kept (``PredictorConfig.past_bar_heading``); before the bar as it is."""
+        if not (self.config.past_bar_heading and st.distance_to_stop_bar_m < 0.0):
+            return path, psi
+        psi0, v0 = st.heading_rel_rad, st.speed_mps
+        if not (math.isfinite(psi0) and math.isfinite(v0) and v0 >= CA_BLEND_MIN_SPEED_MPS):
+            return path, psi
+        s, lat, v, a = path
+        x0, y0 = -st.distance_to_stop_bar_m, st.lateral_offset_m
+        step = np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
+        dist = np.cumsum(step)
+        return (x0 + math.cos(psi0) * dist, y0 + math.sin(psi0) * dist, v, a), np.full(len(s), psi0)
 
     def _fallback(
         self,
