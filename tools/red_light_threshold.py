@@ -29,20 +29,51 @@ from yieldpred_ros import workflow
 from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD, naive_rule, time_to_bar_rule
 from yieldpred_ros.evaluation.red_light import (
     MIN_LEAD_S,
-    _f1,
-    _probabilities,
+    Scored,
+    f1_score,
     metrics_at,
     prepare,
+    probabilities,
     score_units,
 )
 
 THRESHOLDS = [round(float(q), 2) for q in np.arange(0.05, 1.0, 0.05)]
+MISS_KINDS = ("seen too late", "crossed within 0.3 s of red", "crossed slower than 5 m/s", "other")
+
+
+def miss_kind(encounter: Any, first_row_s: float, min_lead_s: float) -> str:
+    """Why neither the model nor the rule warned a runner in time: it was first assessed less
+    than ``min_lead_s`` before its crossing; it crossed right at red onset (an arrival-time coin
+    flip); it crept over the bar after braking; or none of these."""
+    if not first_row_s <= encounter.crossing_s - min_lead_s + 1e-6:
+        return MISS_KINDS[0]
+    if encounter.crossing_s - encounter.red_onset_s < 0.3:
+        return MISS_KINDS[1]
+    if encounter.crossing_speed_mps < 5.0:
+        return MISS_KINDS[2]
+    return MISS_KINDS[3]
+
+
+def event_outcomes(
+    model: Scored, rule: Scored, threshold: float, encounters: Any, min_lead_s: float
+) -> dict[str, int]:
+    """Events by who warned them in time (model at ``threshold``, the naive rule), and the
+    events neither did by ``miss_kind``."""
+    out = dict.fromkeys(("both", "model only", "rule only", *MISS_KINDS), 0)
+    for i in np.flatnonzero(model.event).tolist():
+        m, r = bool(model.p_early[i] >= threshold), bool(rule.p_early[i] >= 0.5)
+        if m or r:
+            out["both" if m and r else "model only" if m else "rule only"] += 1
+        else:
+            first = model.rows[i][0][0] if model.rows[i] else math.inf
+            out[miss_kind(encounters[i], first, min_lead_s)] += 1
+    return out
 
 
 def f1(tp: int, alarms: int, events: int) -> float:
     """``evaluate``'s F1 (0 where recall or precision is undefined) of pooled counts."""
     recall = tp / events if events else math.nan
-    return _f1({"recall": recall, "precision": tp / alarms if alarms else math.nan})
+    return f1_score({"recall": recall, "precision": tp / alarms if alarms else math.nan})
 
 
 def row(tp: int, alarms: int, events: int) -> str:
@@ -55,6 +86,10 @@ def main() -> int:
     ap.add_argument("--models", type=Path, required=True, help="directory written by `yieldpred train`")
     ap.add_argument("--bag", type=Path, nargs="+", required=True, help="development replay bag(s)")
     ap.add_argument("--min-lead", type=float, default=MIN_LEAD_S, help="lead time an event needs [s]")
+    ap.add_argument(
+        "--threshold", type=float, default=DEFAULT_WARNING_THRESHOLD,
+        help="the model's threshold for the table of events by who warned them",
+    )  # fmt: skip
     ap.add_argument("--out", type=Path, default=None, help="write the pooled table as JSON")
     args = ap.parse_args()
     model = workflow.load_intention(args.models)
@@ -62,12 +97,13 @@ def main() -> int:
     params = workflow.load_red_light(args.models)
     pooled = {q: [0, 0, 0] for q in THRESHOLDS}
     rules: dict[str, list[int]] = {"naive": [0, 0, 0], "time_to_bar": [0, 0, 0]}
+    outcomes: dict[str, int] = {}
     per_bag: list[dict[str, Any]] = []
     for bag in args.bag:
         ds = workflow.load_episodes([bag], False)[0][0]
         prep = prepare(ds, model, weights, params, progress=True)
         stamps = [r.state.stamp_s for r in prep.rows]
-        scored = score_units(prep.encounters, stamps, prep.unit, _probabilities(prep, params), args.min_lead)
+        scored = score_units(prep.encounters, stamps, prep.unit, probabilities(prep, params), args.min_lead)
         for q in THRESHOLDS:
             m = metrics_at(scored, q, prep.approach_hours)
             for k, key in enumerate(("n_true_positive", "n_alarms", "n_events")):
@@ -78,6 +114,9 @@ def main() -> int:
             m = metrics_at(scored_rule, 0.5, prep.approach_hours)
             for k, key in enumerate(("n_true_positive", "n_alarms", "n_events")):
                 rules[name][k] += int(m[key])
+            if name == "naive":
+                got = event_outcomes(scored, scored_rule, args.threshold, prep.encounters, args.min_lead)
+                outcomes = {k: outcomes.get(k, 0) + v for k, v in got.items()}
         n_events = sum(e.event for e in prep.encounters)
         per_bag.append({"bag": str(bag), "n_events": int(n_events), "approach_hours": prep.approach_hours})
         print(f"{bag}: {n_events} events, {prep.approach_hours:.1f} approach-hours", flush=True)
@@ -90,6 +129,12 @@ def main() -> int:
         print(f"   {q:4.2f}    {row(tp, al, ev)}{mark}")
     for name, (tp, al, ev) in rules.items():
         print(f"{name:>11s}  {row(tp, al, ev)}")
+    print(f"\nevents warned >= {args.min_lead} s ahead, model at {args.threshold:g} and the naive rule:")
+    for k in ("both", "model only", "rule only"):
+        print(f"  {k:28s} {outcomes.get(k, 0):4d}")
+    print("  by neither:")
+    for k in MISS_KINDS:
+        print(f"    {k:26s} {outcomes.get(k, 0):4d}")
     if args.out is not None:
         keys = ("n_true_positive", "n_alarms", "n_events")
         doc = {
@@ -98,6 +143,7 @@ def main() -> int:
             "model": {str(q): dict(zip(keys, pooled[q], strict=True)) for q in THRESHOLDS},
             "rules": {k: dict(zip(keys, v, strict=True)) for k, v in rules.items()},
             "highest_f1_threshold": best,
+            "event_outcomes": {"threshold": args.threshold, **outcomes},
         }
         args.out.write_text(json.dumps(doc, indent=1))
     return 0

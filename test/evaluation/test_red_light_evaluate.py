@@ -56,7 +56,8 @@ def test_a_broken_red_light_file_is_refused_before_any_work(tmp_path: Path) -> N
 def test_the_threshold_tool_counts_what_evaluate_scores(tmp_path: Path) -> None:
     """tools/red_light_threshold.py (how the default threshold was chosen) gives, threshold by
     threshold, the recall and precision of `evaluate --red-light-only`'s curve on the same bag,
-    and the naive rule's figures; its choice is the highest F1 of its own table."""
+    and the naive rule's figures; its choice is the highest F1 of its own table, and its events by
+    who warned them add up."""
     import subprocess
     import sys
 
@@ -87,3 +88,10 @@ def test_the_threshold_tool_counts_what_evaluate_scores(tmp_path: Path) -> None:
 
     best = max(f1(c) for c in doc["model"].values())
     assert f1(doc["model"][str(doc["highest_f1_threshold"])]) == pytest.approx(best)
+    # every event is counted once by who warned it in time; the model's and the rule's in-time
+    # counts at the tool's threshold are its own table's
+    out = doc["event_outcomes"]
+    q = out.pop("threshold")
+    assert sum(out.values()) == rl["n_events"]
+    assert out["both"] + out["model only"] == doc["model"][str(q)]["n_true_positive"]
+    assert out["both"] + out["rule only"] == naive["n_true_positive"]

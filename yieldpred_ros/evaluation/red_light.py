@@ -268,7 +268,8 @@ def metrics_at(sc: Scored, threshold: float, approach_hours: float) -> dict[str,
     }
 
 
-def _f1(m: Mapping[str, Any]) -> float:
+def f1_score(m: Mapping[str, Any]) -> float:
+    """F1 of a ``metrics_at`` block (0 where recall or precision is undefined or both are 0)."""
     r, p = float(m["recall"]), float(m["precision"])
     if not (math.isfinite(r) and math.isfinite(p)) or r + p == 0:
         return 0.0
@@ -317,7 +318,8 @@ def observed_hours(tracks: Sequence[ApproachTrack]) -> float:
     return (max(float(tr.t[-1]) for tr in tracks) - min(float(tr.t[0]) for tr in tracks)) / 3600.0
 
 
-def _probabilities(prep: Prepared, params: RedLightParams) -> list[float]:
+def probabilities(prep: Prepared, params: RedLightParams) -> list[float]:
+    """The risk model's probability of every stage row (what the node would publish)."""
     return [
         risk_from(r.state, r.p_pass, r.pass_crossing_s, r.pass_crossing_speed_mps, params).probability
         for r in prep.rows
@@ -335,7 +337,7 @@ def evaluate_red_light(
     """The ``red_light_running`` report block (keys as issue 15 lists them, plus counts)."""
     t0 = time.perf_counter()
     stamps = [r.state.stamp_s for r in prep.rows]
-    model = score_units(prep.encounters, stamps, prep.unit, _probabilities(prep, params), min_lead_s)
+    model = score_units(prep.encounters, stamps, prep.unit, probabilities(prep, params), min_lead_s)
     m = metrics_at(model, threshold, prep.approach_hours)
     rules = {
         "naive": [float(naive_rule(r.state, params)) for r in prep.rows],
@@ -475,7 +477,7 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
 
     def f1_of(rule: Any, prm: RedLightParams) -> float:
         probs = [float(rule(r.state, prm)) for r in rows]
-        return _f1(metrics_at(score_units(all_encs, stamps, gunits, probs, min_lead_s), 0.5, hours))
+        return f1_score(metrics_at(score_units(all_encs, stamps, gunits, probs, min_lead_s), 0.5, hours))
 
     best_b = max(
         np.arange(2.0, 6.01, 0.25),
@@ -535,8 +537,10 @@ __all__ = [
     "Prepared",
     "StageRow",
     "evaluate_red_light",
+    "f1_score",
     "fit_red_light",
     "prepare",
+    "probabilities",
     "red_onset_of",
     "stage_rows",
 ]
