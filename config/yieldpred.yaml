@@ -57,6 +57,7 @@
     ca_blend_stop: 0.7        # the same for STOP paths (config/noisy_tracker.yaml: the overlay for a tracker whose accelerations are noise)
     ca_blend_accel: speed_trend_pass  # reported | speed_trend | blend | speed_trend_pass (trend for PASS, reported for STOP)
     launch_from_accel: true   # a slow vehicle accelerating above 0.3 m/s^2 is pulling away: predicted to get up to speed
+    align_below_mps: 1.0      # before the bar a vehicle slower than this points along its approach (its heading from motion is noise)
     past_bar_heading: false   # true: past the stop bar a moving vehicle's path runs along its heading (turns); for trackers that measure orientation
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics

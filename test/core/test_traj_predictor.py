@@ -568,3 +568,25 @@ def test_traj_past_the_bar_a_moving_vehicle_keeps_its_heading(scene: SyntheticSc
         return np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
 
     np.testing.assert_allclose(steps(s_on, l_on), steps(s_off, l_off), atol=1e-6)
+
+
+def test_traj_a_slow_vehicle_before_the_bar_points_along_its_approach(scene: SyntheticScene) -> None:
+    """A heading measured from the motion of a near-standing vehicle is noise: below
+    ``align_below_mps`` (before the bar) its path and the front-to-centre offset of its points
+    run along the approach; a faster one keeps its heading, and 0 keeps it for all (as before)."""
+    t = 20.0
+    base = [s for s in _states(scene, t) if s.distance_to_stop_bar_m > 5.0 and not s.has_leader]
+    assert base
+    st = dataclasses.replace(base[0], heading_rel_rad=0.3)
+    ap = scene.map.find(st.intersection_id, st.direction, st.movement)
+
+    def heading(speed: float, align: float) -> np.ndarray:
+        cfg = PredictorConfig(align_below_mps=align, update_lambda=False)
+        pred = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, cfg)
+        out = pred.predict([dataclasses.replace(st, speed_mps=speed)], {}, t)
+        assert out and not any(tj.fallback for tj in out)
+        return np.concatenate([tj.heading_rad - ap.heading_rad for tj in out])
+
+    assert np.abs(heading(0.5, 1.0)).max() < 1e-6
+    assert heading(0.5, 0.0)[0] > 0.1
+    assert heading(5.0, 1.0)[0] > 0.1

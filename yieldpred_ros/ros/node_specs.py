@@ -231,6 +231,15 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         "are noise)",
     ),
     ParamSpec(
+        "align_below_mps",
+        1.0,
+        "before the bar, a vehicle slower than this is taken to point along its approach (a "
+        "heading from the motion of a near-standing vehicle is noise); 0: the reported heading "
+        "always [m/s]",
+        0.0,
+        50.0,
+    ),
+    ParamSpec(
         "past_bar_heading",
         False,
         "past the stop bar (inside the junction) a moving vehicle's path runs along its own "

@@ -157,6 +157,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         ca_blend_accel=str(values["ca_blend_accel"]),
         launch_reference=bool(values["launch_from_accel"]),
         launch_blend=bool(values["launch_from_accel"]),
+        align_below_mps=float(values["align_below_mps"]),
         past_bar_heading=bool(values["past_bar_heading"]),
     )
 

@@ -130,6 +130,20 @@ class PredictorConfig:
     m); seed 6 of the other corridor 0.483, 0.122 m (constant acceleration 0.127 m on standing
     vehicles, which it beat before); the real CommonRoad clips every vehicle 1.039 -> 1.006 m,
     moving 1.684 -> 1.634 m (constant velocity 1.860 m)."""
+    align_below_mps: float = 1.0
+    """Before the bar, a vehicle slower than this (the association's
+    ``heading_check_min_speed_mps``) is taken to point along its approach: its reported heading
+    is used neither for its path nor for the front-to-centre offset of its points. 0: the
+    reported heading always (as before). A heading from the motion of a near-standing vehicle
+    is noise (NGSIM files have none; the converter derives it): a standing vehicle's |heading|
+    averaged 0.26 rad on the noisy development replay, and the offset put its points 0.36 m off
+    sideways on average (IDM, which maps along the axis, 0.20 m). Development replay seed 4,
+    first 10 minutes (``tools/dev_breakdown.py``): with the ``ngsim`` noise and
+    ``config/noisy_tracker.yaml``'s settings every vehicle 1.194 -> 1.165 m (IDM 1.155 m),
+    standing at red or yellow 0.683 -> 0.574 m (IDM 0.540 m); clean 0.536 -> 0.533 m, standing
+    at red or yellow 0.088 -> 0.077 m (IDM 0.080 m). On the real CommonRoad clips, whose
+    orientations are measured, 1.006 -> 1.010 m (standing 0.138 -> 0.147 m, constant velocity
+    0.162 m); 0.3 m/s gave the same on both."""
     past_bar_heading: bool = False
     """Past the stop bar (inside the junction, where the approach's axis no longer describes the
     road: turning vehicles), a moving vehicle's solved path keeps its step lengths but is laid
@@ -687,7 +701,7 @@ class TrajectoryPredictor:
             y0=st.lateral_offset_m,
             v0=st.speed_mps,
             a0=self._initial_accel(st),
-            psi0=st.heading_rel_rad,
+            psi0=self._heading(st),
             v_lim=v_lim,
             weights=self.weights.effective(mode, lam, green=self._green_weights(st)),
             lead_rear=lead,
@@ -696,6 +710,11 @@ class TrajectoryPredictor:
             cap=stop,
             v_ref=math.nan if stop or v_ref is None else v_ref,
         )
+
+    def _heading(self, st: ApproachState) -> float:
+        """The path's initial heading relative to the approach (``align_below_mps``)."""
+        slow = math.isfinite(st.speed_mps) and st.speed_mps < self.config.align_below_mps
+        return 0.0 if slow and st.distance_to_stop_bar_m > 0.0 else st.heading_rel_rad
 
     @staticmethod
     def _v_lim(st: ApproachState) -> float:
@@ -932,7 +951,7 @@ class TrajectoryPredictor:
         return combine_k(
             np.ascontiguousarray(s, dtype=np.float64), np.ascontiguousarray(lat, dtype=np.float64),
             np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(a, dtype=np.float64),
-            -st.distance_to_stop_bar_m, st.lateral_offset_m, v0, a0, st.heading_rel_rad, w, dt,
+            -st.distance_to_stop_bar_m, st.lateral_offset_m, v0, a0, self._heading(st), w, dt,
             mode == Intention.STOP,
         )  # fmt: skip
 
