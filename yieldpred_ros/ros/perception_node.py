@@ -48,11 +48,12 @@ from yieldpred_ros.ros.params import ParamGuard, Value
 NODE_NAME = node_specs.PERCEPTION_NODE
 SPECS = node_specs.PERCEPTION_SPECS
 
-#: association reason categories that mean the input itself was malformed (WARN), as opposed to
-#: a well-formed vehicle that is simply not on a served approach (counted, not warned about)
 MAX_PENDING_FRAMES = 100
 """Frames held for their SPaT or the first map beyond this many are let go, the oldest first
 (10 s of frames at 10 Hz; ``spat_wait_s`` and ``map_wait_s`` default to far less)."""
+
+#: association reason categories that mean the input itself was malformed (WARN), as opposed to
+#: a well-formed vehicle that is simply not on a served approach (counted, not warned about)
 _MALFORMED_PREFIXES = ("non-finite", "negative", "non-positive", "invalid")
 
 
