@@ -56,10 +56,10 @@ def test_fit_recovers_known_sigmas_and_gaussian_needs_no_inflation() -> None:
         np.testing.assert_allclose(sa, along[0] + along[1] * H, rtol=0.05)
         np.testing.assert_allclose(sc, cross[0] + cross[1] * H, rtol=0.05)
     fitted = {b.key(): b for b in model.bins}
-    k0, k1 = fitted[("pass", "green", 3)].inflation
+    k0, k1 = fitted[("pass", "green", 3)].inflation_along
     assert abs(k0 - 1.0) < 0.05 and abs(k1) < 0.03  # Gaussian data: calibrated as it is
     # a cell never seen in training (stop on red) falls back to the pooled bin, which exists
-    assert model.table_source[(1 * 4 + 2) * 4 + 3] == f"{ANY}/{ANY}/{ANY}"
+    assert model.table_source[(1 * 5 + 2) * 4 + 3] == f"{ANY}/{ANY}/{ANY}"
 
 
 def test_em_keeps_the_wrong_mode_out_of_the_fit() -> None:
@@ -157,11 +157,77 @@ def test_file_round_trip_and_one_sentence_errors(tmp_path) -> None:  # type: ign
     assert "format" in broken(lambda d: d.update(format="other"))
     assert "bins[0].mode" in broken(lambda d: d["bins"][0].update(mode="maybe"))
     assert "bins[0].along" in broken(lambda d: d["bins"][0].update(along=[0.1, -1.0, 0.0]))
-    assert "bins[0].inflation" in broken(lambda d: d["bins"][0].update(inflation=[0.0, 0.1]))
-    assert "bins[0].inflation" in broken(lambda d: d["bins"][0].update(inflation=1.0))
+    assert "bins[0].inflation_along" in broken(lambda d: d["bins"][0].update(inflation_along=[0.0, 0.1]))
+    assert "bins[0].inflation_cross" in broken(lambda d: d["bins"][0].update(inflation_cross=1.0))
     assert "speed_band" in broken(lambda d: d["bins"][0].update(speed_band=9))
     assert "any/any/any" in broken(lambda d: d.update(bins=[b for b in d["bins"] if b["mode"] != ANY]))
     assert good["bins"]
     path.write_text("{not json")
     with pytest.raises(ModelFileError, match="trajectory uncertainty"):
         UncertaintyModel.load(path)
+
+
+def test_inflation_is_fitted_with_the_floor_as_applied() -> None:
+    """Residuals near the 0.1 m floor with a heavy along-track tail: the fitted model, applied
+    as published (sigma = max(k curve, floor)), holds 95 % of its own training residuals inside
+    the 95 % ellipse at every step (a fit that put the floor under the factor instead over-covers
+    here), and the heavy along axis gets its own factor."""
+    rng = np.random.default_rng(11)
+    m = 6000
+    ea, ec = _gaussian_rows(rng, m, (0.03, 0.05), (0.03, 0.01))
+    jump = rng.random(m) < 0.08  # a few vehicles that pull away: metres along, nothing across
+    ea[jump] += rng.uniform(1.0, 4.0, (int(jump.sum()), 1)) * H
+    r = ResidualSet(
+        instant=np.arange(m), mode=np.ones(m, dtype=np.int64), signal=np.full(m, 2),
+        band=np.zeros(m, dtype=np.int64), weight=np.ones(m), along=ea, cross=ec, horizon_s=H,
+    )  # fmt: skip
+    model = fit_uncertainty(r, FitConfig(min_predictions=100))
+    sa, sc = model.sigmas(r.mode, r.signal, r.band, H)
+    inside = (ea / sa) ** 2 + (ec / sc) ** 2 <= -2.0 * math.log(0.05)
+    cover = inside.mean(axis=0)
+    assert np.all(np.abs(cover[5:] - 0.95) < 0.02), cover  # the factor is a line in h: small steps bend
+    b = {x.key(): x for x in model.bins}[("stop", "red", 0)]
+    assert b.inflation_along != b.inflation_cross
+
+
+def _standing_at_red(remaining: float) -> ApproachState:
+    s = _state(0.0, PhaseState.STOP_AND_REMAIN)
+    return ApproachState(**{**{f: getattr(s, f) for f in s.__slots__}, "phase_remaining_s": remaining})
+
+
+def test_red_ending_within_the_horizon_has_its_own_bin_and_falls_back_to_red() -> None:
+    from yieldpred_ros.core.trajectory.uncertainty import SIGNALS, signal_index
+
+    assert SIGNALS[signal_index(_standing_at_red(2.0))] == "red_ending"
+    assert SIGNALS[signal_index(_standing_at_red(20.0))] == "red"
+    assert SIGNALS[signal_index(_standing_at_red(math.nan))] == "red"  # no SPaT timing: plain red
+    rng = np.random.default_rng(6)
+    m = 1500
+    ea_s, ec_s = _gaussian_rows(rng, m, (0.1, 0.05), (0.1, 0.01))  # red, staying
+    ea_l, ec_l = _gaussian_rows(rng, m, (0.2, 1.5), (0.1, 0.05))  # red ending: pulling away
+    r = ResidualSet(
+        instant=np.arange(2 * m), mode=np.ones(2 * m, dtype=np.int64),
+        signal=np.r_[np.full(m, 2), np.full(m, 4)], band=np.zeros(2 * m, dtype=np.int64),
+        weight=np.ones(2 * m), along=np.vstack([ea_s, ea_l]), cross=np.vstack([ec_s, ec_l]), horizon_s=H,
+    )  # fmt: skip
+    model = fit_uncertainty(r, FitConfig(min_predictions=500))
+    sa_red, _ = _curve(model, 1, 2, 0)
+    sa_end, _ = _curve(model, 1, 4, 0)
+    assert sa_end[-1] > 5.0 * sa_red[-1]
+    # a model without the red_ending bins (an older file, or too few of them) serves red's
+    doc = model.to_dict()
+    doc["bins"] = [b for b in doc["bins"] if b["signal"] != "red_ending"]
+    older = UncertaintyModel.from_dict(doc)
+    np.testing.assert_allclose(_curve(older, 1, 4, 0)[0], sa_red)
+
+
+def test_version_1_files_load_with_one_factor_for_both_axes() -> None:
+    model = fit_uncertainty(_single_mode_set(np.random.default_rng(4), 500))
+    doc = model.to_dict()
+    doc["version"] = 1
+    for b in doc["bins"]:
+        b["inflation"] = b.pop("inflation_along")
+        del b["inflation_cross"]
+    old = UncertaintyModel.from_dict(doc)
+    for b in old.bins:
+        assert b.inflation_along == b.inflation_cross

@@ -9,7 +9,8 @@ Model: per bin of (mode, signal state at prediction time, speed band at predicti
 
     sigma(h) = max(k(h) * (a + b h + c h^2), sigma_min)     b, c >= 0,  k(h) = k0 + k1 h
 
-for along and cross track, ``h`` the point's horizon [s]. ``a, b, c`` maximise the Gaussian
+for along and cross track (each its own ``a, b, c`` and ``k``), ``h`` the point's horizon [s].
+``a, b, c`` maximise the Gaussian
 likelihood of the residuals of the model's own predictions on the training bag; because a
 vehicle follows one of its published modes, the fit is an EM over the per-point mixture
 ``sum_k p_k N(truth | mu_k, Sigma_k)`` with the intention probabilities ``p_k`` as weights
@@ -17,8 +18,12 @@ vehicle follows one of its published modes, the fit is an EM over the per-point 
 to its mode). Residuals are heavy-tailed (a standing vehicle that launches, a driver who brakes
 late), so the Gaussian MLE alone does not cover 95 %: ``k`` is then fitted per bin on the same
 training residuals so that at every horizon step 95 % of them (responsibility-weighted) fall
-inside the bin's 95 % chi-square ellipse (the per-step factors, a quantile calibration, are
-smoothed by a weighted line in h; fitted on training data only, never on test data). A bin with
+inside the bin's 95 % chi-square ellipse, computed with the floor exactly as it is applied. A
+95 % ellipse leaves one free shape parameter, the ratio of the along and cross factors: of the
+ratios on a grid, the fit takes the one whose ellipse gives the residuals the highest Gaussian
+likelihood (a shared factor let the along-track sigma shrink with the cross-track one, and the
+residuals beyond the ellipse, which decide the likelihood, then sat far out). The per-step
+factors are smoothed by a weighted line in h; fitted on training data only, never on test data. A bin with
 fewer than ``min_predictions`` training predictions falls back to the pooled bin (mode, any
 signal, same speed band), then (mode, any, any), then (any, any, any), so every cell of the
 table has a fitted curve. The model file is plain JSON (``trajectory_uncertainty.json``).
@@ -41,10 +46,21 @@ from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.types import ApproachState, FloatArray, IntArray, Intention, PredictedTrajectory
 
 UNCERTAINTY_FORMAT = "yieldpred-trajectory-uncertainty"
-UNCERTAINTY_VERSION = 1
+UNCERTAINTY_VERSION = 2
+"""Version 2: separate along and cross inflation (``inflation_along``, ``inflation_cross``);
+version-1 files (one ``inflation`` for both) still load."""
 
 MODES: tuple[str, ...] = ("pass", "stop")
-SIGNALS: tuple[str, ...] = ("green", "yellow", "red", "unknown")
+SIGNALS: tuple[str, ...] = ("green", "yellow", "red", "unknown", "red_ending")
+"""Signal state at prediction time. ``red_ending``: red that the SPaT says ends within the
+prediction horizon (``phase_remaining_s`` < :data:`RED_ENDING_WITHIN_S`): its standing vehicles
+pull away at green within the horizon, an along-track spread of metres where the rest of red's
+standing vehicles have centimetres (on the development replay these 3 % of predictions carried
+57 % of the whole negative log-likelihood while they shared the red bins). A red without a
+remaining time (no SPaT timing) is ``red``; a bin that was not fitted falls back to ``red``'s."""
+SIGNAL_PARENT: dict[str, str] = {"red_ending": "red"}
+RED_ENDING_WITHIN_S = 3.0
+"""The prediction horizon [s]."""
 SPEED_EDGES_MPS: tuple[float, ...] = (0.3, 5.0, 10.0)
 """Speed bands at prediction time: standing (< 0.3 m/s, the evaluation's split), slow, medium,
 fast."""
@@ -67,7 +83,9 @@ def mode_index(mode: Intention) -> int:
 
 def signal_index(state: ApproachState) -> int:
     ph = state.phase
-    return 0 if ph.is_green else 1 if ph.is_yellow else 2 if ph.is_red else 3
+    if ph.is_red:
+        return 4 if state.phase_remaining_s < RED_ENDING_WITHIN_S else 2  # NaN compares False
+    return 0 if ph.is_green else 1 if ph.is_yellow else 3
 
 
 def speed_bands(speed_mps: FloatArray) -> IntArray:
@@ -86,8 +104,10 @@ class UncertaintyBin:
     along: tuple[float, float, float]
     """(a [m], b [m/s], c [m/s^2]) of sigma_along(h) = a + b h + c h^2 before inflation."""
     cross: tuple[float, float, float]
-    inflation: tuple[float, float]
-    """(k0, k1 [1/s]) of the calibration factor k(h) = k0 + k1 h (floored at 0.05)."""
+    inflation_along: tuple[float, float]
+    """(k0, k1 [1/s]) of the along-track calibration factor k(h) = k0 + k1 h (floored at 0.05)."""
+    inflation_cross: tuple[float, float]
+    """The same for the cross-track sigma."""
     n_predictions: int
 
     def key(self) -> tuple[str, str, int | str]:
@@ -102,17 +122,21 @@ class UncertaintyModel:
     sigma_min_m: float = 0.1
     info: Mapping[str, Any] = field(default_factory=dict)
     table: FloatArray = field(init=False, repr=False, compare=False)
-    """(2 modes, 4 signals, 4 bands, 8): a, b, c along; a, b, c cross; k0, k1."""
+    """(2 modes, 5 signals, 4 bands, 10): a, b, c along; a, b, c cross; k0, k1 along; k0, k1
+    cross."""
     table_source: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         by_key = {b.key(): b for b in self.bins}
-        table = np.zeros((len(MODES), len(SIGNALS), N_BANDS, 8))
+        table = np.zeros((len(MODES), len(SIGNALS), N_BANDS, 10))
         sources = []
         for mi, m in enumerate(MODES):
             for si, s in enumerate(SIGNALS):
                 for band in range(N_BANDS):
-                    for key in ((m, s, band), (m, ANY, band), (m, ANY, ANY), (ANY, ANY, ANY)):
+                    chain: list[tuple[str, str, int | str]] = [(m, s, band)]
+                    if s in SIGNAL_PARENT:
+                        chain.append((m, SIGNAL_PARENT[s], band))
+                    for key in (*chain, (m, ANY, band), (m, ANY, ANY), (ANY, ANY, ANY)):
                         b = by_key.get(key)
                         if b is not None:
                             break
@@ -121,7 +145,7 @@ class UncertaintyModel:
                             "trajectory uncertainty: no bin covers "
                             f"mode {m}, signal {s}, speed band {band} (the pooled bin any/any/any is missing)"
                         )
-                    table[mi, si, band] = (*b.along, *b.cross, *b.inflation)
+                    table[mi, si, band] = (*b.along, *b.cross, *b.inflation_along, *b.inflation_cross)
                     sources.append("/".join(map(str, b.key())))
         object.__setattr__(self, "table", table)
         object.__setattr__(self, "table_source", tuple(sources))
@@ -131,13 +155,14 @@ class UncertaintyModel:
         self, mode: IntArray, signal: IntArray, band: IntArray, horizon_s: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """sigma_along, sigma_cross [m] for rows of cells (M,) and horizons (M, n) or (n,)."""
-        row = self.table[np.asarray(mode), np.asarray(signal), np.asarray(band)]  # (M, 8)
+        row = self.table[np.asarray(mode), np.asarray(signal), np.asarray(band)]  # (M, 10)
         h = np.asarray(horizon_s, dtype=np.float64)
         if h.ndim == 1:
             h = np.broadcast_to(h, (row.shape[0], h.shape[0]))
-        k = np.maximum(row[:, 6:7] + row[:, 7:8] * h, MIN_INFLATION)
-        sa = np.maximum(k * (row[:, 0:1] + row[:, 1:2] * h + row[:, 2:3] * h * h), self.sigma_min_m)
-        sc = np.maximum(k * (row[:, 3:4] + row[:, 4:5] * h + row[:, 5:6] * h * h), self.sigma_min_m)
+        ka = np.maximum(row[:, 6:7] + row[:, 7:8] * h, MIN_INFLATION)
+        kc = np.maximum(row[:, 8:9] + row[:, 9:10] * h, MIN_INFLATION)
+        sa = np.maximum(ka * (row[:, 0:1] + row[:, 1:2] * h + row[:, 2:3] * h * h), self.sigma_min_m)
+        sc = np.maximum(kc * (row[:, 3:4] + row[:, 4:5] * h + row[:, 5:6] * h * h), self.sigma_min_m)
         return sa, sc
 
     def covariances(
@@ -187,7 +212,7 @@ class UncertaintyModel:
             "format": UNCERTAINTY_FORMAT,
             "version": UNCERTAINTY_VERSION,
             "model": "sigma(h) = max(max(k0 + k1 h, 0.05) * (a + b h + c h^2), sigma_min_m), along "
-            "and cross track; inflation = [k0, k1]",
+            "and cross track, each with its own [a, b, c] and inflation [k0, k1]",
             "sigma_min_m": self.sigma_min_m,
             "speed_edges_mps": list(SPEED_EDGES_MPS),
             "bins": [
@@ -197,7 +222,8 @@ class UncertaintyModel:
                     "speed_band": b.speed_band,
                     "along": list(b.along),
                     "cross": list(b.cross),
-                    "inflation": list(b.inflation),
+                    "inflation_along": list(b.inflation_along),
+                    "inflation_cross": list(b.inflation_cross),
                     "n_predictions": b.n_predictions,
                 }
                 for b in self.bins
@@ -212,8 +238,9 @@ class UncertaintyModel:
             raise ModelFileError(
                 f"{source}: not a yieldpred trajectory uncertainty file (format {UNCERTAINTY_FORMAT!r})"
             )
-        if doc.get("version") != UNCERTAINTY_VERSION:
-            raise ModelFileError(f"{source}: version {doc.get('version')!r}, expected {UNCERTAINTY_VERSION}")
+        version = doc.get("version")
+        if version not in (1, UNCERTAINTY_VERSION):
+            raise ModelFileError(f"{source}: version {version!r}, expected 1 or {UNCERTAINTY_VERSION}")
         if list(doc.get("speed_edges_mps", [])) != list(SPEED_EDGES_MPS):
             raise ModelFileError(f"{source}: speed_edges_mps must be {list(SPEED_EDGES_MPS)}")
         smin = doc.get("sigma_min_m")
@@ -246,16 +273,19 @@ class UncertaintyModel:
                         f"{where}.{name} must be three non-negative numbers [a, b, c], got {c!r}"
                     )
                 curves.append((float(c[0]), float(c[1]), float(c[2])))
-            k = b.get("inflation")
-            if not (isinstance(k, list) and len(k) == 2 and all(_number(v) for v in k) and k[0] > 0):
-                raise ModelFileError(f"{where}.inflation must be [k0 > 0, k1], got {k!r}")
+            factors = []
+            for name in ("inflation",) if version == 1 else ("inflation_along", "inflation_cross"):
+                k = b.get(name)
+                if not (isinstance(k, list) and len(k) == 2 and all(_number(v) for v in k) and k[0] > 0):
+                    raise ModelFileError(f"{where}.{name} must be [k0 > 0, k1], got {k!r}")
+                factors.append((float(k[0]), float(k[1])))
+            if version == 1:  # one factor for both axes
+                factors.append(factors[0])
             n = b.get("n_predictions", 0)
             if not isinstance(n, int) or n < 0:
                 raise ModelFileError(f"{where}.n_predictions must be a non-negative integer, got {n!r}")
             bins.append(
-                UncertaintyBin(
-                    b["mode"], b["signal"], band, curves[0], curves[1], (float(k[0]), float(k[1])), n
-                )
+                UncertaintyBin(b["mode"], b["signal"], band, curves[0], curves[1], factors[0], factors[1], n)
             )
         keys = [b.key() for b in bins]
         if len(set(keys)) != len(keys):
@@ -438,33 +468,43 @@ def _fit(r: ResidualSet, cfg: FitConfig) -> UncertaintyModel:
             w = resp[sel]
             along = _fit_curve(w.sum(0), (w * a2[sel]).sum(0), h, cfg.sigma_min_m)
             cross = _fit_curve(w.sum(0), (w * c2[sel]).sum(0), h, cfg.sigma_min_m)
-            bins.append(UncertaintyBin(k[0], k[1], k[2], along, cross, (1.0, 0.0), counts[k]))
+            bins.append(UncertaintyBin(k[0], k[1], k[2], along, cross, (1.0, 0.0), (1.0, 0.0), counts[k]))
         model = UncertaintyModel(tuple(bins), cfg.sigma_min_m)
         resp = _responsibilities(model, r)
     assert model is not None
 
     # inflation per bin and horizon step: 95 % of its (responsibility-weighted) residuals inside
-    # the 95 % ellipse; the steps' factors smoothed by a weighted line in h
+    # the 95 % ellipse, the along/cross ratio the likeliest; the steps' factors smoothed by a
+    # weighted line in h
     final = []
+    chi2 = chi2_2dof(cfg.coverage)
     for b in model.bins:
         sel = members[b.key()]
-        d2 = _d2_with_curves(b, r, sel, h, cfg.sigma_min_m)
         w = resp[sel]
-        ks, ws = [], []
+        curve_a = np.asarray(b.along[0] + b.along[1] * h + b.along[2] * h * h)
+        curve_c = np.asarray(b.cross[0] + b.cross[1] * h + b.cross[2] * h * h)
+        kas, kcs, ws = [], [], []
         for j in range(len(h)):
-            q = _weighted_quantile(d2[:, j], w[:, j], cfg.coverage)
-            ks.append(math.sqrt(q / chi2_2dof(cfg.coverage)) if math.isfinite(q) and q > 0 else 1.0)
+            ka, kc = _step_inflation(
+                r.along[sel, j], r.cross[sel, j], w[:, j], float(curve_a[j]), float(curve_c[j]),
+                cfg.sigma_min_m, chi2, cfg.coverage,
+            )  # fmt: skip
+            kas.append(ka)
+            kcs.append(kc)
             ws.append(float(w[:, j].sum()))
-        k1, k0 = np.polyfit(h, np.asarray(ks), 1, w=np.sqrt(np.asarray(ws) + 1e-12))
-        if k0 <= MIN_INFLATION:  # keep k0 > 0 (the file's rule): a flat factor instead
-            k0, k1 = max(float(np.average(ks, weights=np.asarray(ws) + 1e-12)), MIN_INFLATION), 0.0
-        final.append(dataclasses.replace(b, inflation=(float(k0), float(k1))))
+        final.append(
+            dataclasses.replace(
+                b,
+                inflation_along=_smoothed(h, np.asarray(kas), np.asarray(ws)),
+                inflation_cross=_smoothed(h, np.asarray(kcs), np.asarray(ws)),
+            )
+        )
     return UncertaintyModel(
         tuple(final),
         cfg.sigma_min_m,
         {
-            "fit": "EM over the per-point mode mixture, Gaussian MLE per bin, inflation at "
-            f"{cfg.coverage:.0%} coverage",
+            "fit": "EM over the per-point mode mixture, Gaussian MLE per bin, along and cross "
+            f"inflation at {cfg.coverage:.0%} coverage, their ratio by likelihood",
             "min_predictions": cfg.min_predictions,
             "n_predictions": n_inst,
             "n_rows": len(r.instant),
@@ -473,14 +513,67 @@ def _fit(r: ResidualSet, cfg: FitConfig) -> UncertaintyModel:
     )
 
 
-def _d2_with_curves(
-    b: UncertaintyBin, r: ResidualSet, sel: np.ndarray, h: FloatArray, floor: float
+RATIO_GRID = tuple(float(x) for x in np.exp(np.linspace(-2.0, 2.0, 17)))
+"""Along/cross inflation ratios the fit tries (0.14 to 7.4)."""
+
+
+def _step_inflation(
+    along: FloatArray,
+    cross: FloatArray,
+    w: FloatArray,
+    curve_a: float,
+    curve_c: float,
+    floor: float,
+    chi2: float,
+    coverage: float,
+) -> tuple[float, float]:
+    """(k_along, k_cross) of one horizon step: for each ratio of the grid, the scale at which
+    ``coverage`` of the weighted residuals fall inside the chi2 ellipse of
+    ``max(k curve, floor)`` (exact: :func:`_min_scale` per residual, then a weighted quantile);
+    of those, the pair with the highest weighted Gaussian log-likelihood."""
+    if float(w.sum()) <= 0.0:
+        return (1.0, 1.0)
+    best: tuple[float, float, float] | None = None
+    for ratio in RATIO_GRID:
+        ra, rc = curve_a * math.sqrt(ratio), curve_c / math.sqrt(ratio)
+        k = _weighted_quantile(_min_scale(along, cross, ra, rc, floor, chi2), w, coverage)
+        k = max(k, MIN_INFLATION * max(math.sqrt(ratio), 1.0 / math.sqrt(ratio)))  # both >= the floor
+        sa, sc = max(k * ra, floor), max(k * rc, floor)
+        nll = float(np.average(np.log(sa * sc) + 0.5 * ((along / sa) ** 2 + (cross / sc) ** 2), weights=w))
+        if best is None or nll < best[0] - 1e-12:
+            best = (nll, k * math.sqrt(ratio), k / math.sqrt(ratio))
+    assert best is not None
+    return (best[1], best[2])
+
+
+def _min_scale(
+    along: FloatArray, cross: FloatArray, curve_a: float, curve_c: float, floor: float, chi2: float
 ) -> FloatArray:
-    k = np.maximum(b.inflation[0] + b.inflation[1] * h, MIN_INFLATION)
-    sa = np.maximum(b.along[0] + b.along[1] * h + b.along[2] * h * h, floor) * k
-    sc = np.maximum(b.cross[0] + b.cross[1] * h + b.cross[2] * h * h, floor) * k
-    out: FloatArray = (r.along[sel] / sa) ** 2 + (r.cross[sel] / sc) ** 2
-    return out
+    """Per residual, the smallest k >= 0 with (along / max(k curve_a, floor))^2 +
+    (cross / max(k curve_c, floor))^2 <= chi2 (0 if the floors alone hold it). The left side
+    falls with k and is continuous, so the root lies in exactly one of the pieces where neither,
+    only one, or both sigmas are above the floor."""
+    a2, c2 = along**2, cross**2
+    ka, kc = floor / max(curve_a, 1e-12), floor / max(curve_c, 1e-12)  # where each leaves its floor
+    with np.errstate(divide="ignore", invalid="ignore"):
+        both = np.sqrt((a2 / curve_a**2 + c2 / curve_c**2) / chi2)
+        only_a = np.sqrt(a2 / curve_a**2 / (chi2 - c2 / floor**2))  # cross at its floor
+        only_c = np.sqrt(c2 / curve_c**2 / (chi2 - a2 / floor**2))
+    out = np.where(both >= max(ka, kc), both, np.inf)
+    ok_a = (chi2 - c2 / floor**2 > 0) & (only_a >= ka) & (only_a < kc)
+    ok_c = (chi2 - a2 / floor**2 > 0) & (only_c >= kc) & (only_c < ka)
+    out = np.where(ok_a, only_a, np.where(ok_c, only_c, out))
+    inside: FloatArray = np.where((a2 + c2) / floor**2 <= chi2, 0.0, out)
+    return inside
+
+
+def _smoothed(h: FloatArray, ks: FloatArray, ws: FloatArray) -> tuple[float, float]:
+    """(k0, k1) of the weighted line through the per-step factors; a flat factor if the line
+    would start at or below MIN_INFLATION (the file's rule is k0 > 0)."""
+    k1, k0 = np.polyfit(h, ks, 1, w=np.sqrt(ws + 1e-12))
+    if k0 <= MIN_INFLATION:
+        return (max(float(np.average(ks, weights=ws + 1e-12)), MIN_INFLATION), 0.0)
+    return (float(k0), float(k1))
 
 
 def log_density(model: UncertaintyModel, r: ResidualSet) -> FloatArray:
