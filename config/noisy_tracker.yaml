@@ -10,8 +10,16 @@
 # launch_from_accel (on by default since 2026-12-24) reads a slow vehicle's reported
 # acceleration as pulling away; with this noise it made the same replay worse (defaults 1.220 m
 # -> 1.280 m: 45 % of standing vehicles report more than 0.2 m/s^2), so it is off here.
+# align_below_mps at any speed: a heading derived from noisy positions (NGSIM files have none;
+# the converter derives it) is noise for moving vehicles too. Same replay, first 10 minutes,
+# with the settings above: every vehicle 1.165 -> 1.143 m (IDM 1.155 m), moving 1.359 ->
+# 1.328 m, their cross-track error 0.40 m against IDM's 0.30 m before it. Not the default:
+# on the real CommonRoad clips, whose orientations are measured, it was worse (every vehicle
+# 1.010 -> 1.024 m, moving 1.635 -> 1.659 m); on the clean simulator it was better (0.533 ->
+# 0.525 m), its headings also from motion.
 /**/trajectory:
   ros__parameters:
     ca_blend_accel: speed_trend   # the last second's speed trend, not the reported acceleration
     ca_blend_stop: 0.0            # STOP paths: the optimiser's alone
     launch_from_accel: false      # a noisy acceleration is not a launch
+    align_below_mps: 100.0        # before the bar every vehicle points along its approach
