@@ -13,7 +13,8 @@
 # align_below_mps at any speed: a heading derived from noisy positions (NGSIM files have none;
 # the converter derives it) is noise for moving vehicles too. Same replay, first 10 minutes,
 # with the settings above: every vehicle 1.165 -> 1.143 m (IDM 1.155 m), moving 1.359 ->
-# 1.328 m, their cross-track error 0.40 m against IDM's 0.30 m before it. Not the default:
+# 1.328 m, their cross-track error 0.40 m against IDM's 0.30 m before it; with align_past_bar
+# as well 1.134 m (standing past the bar 1.164 -> 1.029 m). Not the default:
 # on the real CommonRoad clips, whose orientations are measured, it was worse (every vehicle
 # 1.010 -> 1.024 m, moving 1.635 -> 1.659 m); on the clean simulator it was better (0.533 ->
 # 0.525 m), its headings also from motion.
@@ -22,4 +23,5 @@
     ca_blend_accel: speed_trend   # the last second's speed trend, not the reported acceleration
     ca_blend_stop: 0.0            # STOP paths: the optimiser's alone
     launch_from_accel: false      # a noisy acceleration is not a launch
-    align_below_mps: 100.0        # before the bar every vehicle points along its approach
+    align_below_mps: 50.0         # every vehicle points along its approach (the parameter's maximum)
+    align_past_bar: true          # past the stop bar too

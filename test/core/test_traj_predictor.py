@@ -590,3 +590,30 @@ def test_traj_a_slow_vehicle_before_the_bar_points_along_its_approach(scene: Syn
     assert np.abs(heading(0.5, 1.0)).max() < 1e-6
     assert heading(0.5, 0.0)[0] > 0.1
     assert heading(5.0, 1.0)[0] > 0.1
+
+
+def test_traj_align_past_bar_extends_the_alignment_into_the_junction(scene: SyntheticScene) -> None:
+    """``align_past_bar`` (a tracker whose headings are noise): past the bar a vehicle under
+    ``align_below_mps`` points along its approach too; without it, it keeps its heading there.
+    It contradicts ``past_bar_heading`` and is refused with it."""
+    t = next(
+        ts
+        for ts in np.arange(5.0, 75.0, 0.5)
+        if any(s.distance_to_stop_bar_m < -2.0 and s.speed_mps > 3.0 for s in _states(scene, ts))
+    )
+    past = next(s for s in _states(scene, t) if s.distance_to_stop_bar_m < -2.0 and s.speed_mps > 3.0)
+    st = dataclasses.replace(past, heading_rel_rad=0.3, leader_id=-1)
+    ap = scene.map.find(st.intersection_id, st.direction, st.movement)
+
+    def first_heading(**kw: object) -> float:
+        cfg = PredictorConfig(update_lambda=False, **kw)  # type: ignore[arg-type]
+        out = TrajectoryPredictor(TrajectoryWeights.default(), scene.map, cfg).predict([st], {}, t)
+        assert out and not any(tj.fallback for tj in out)
+        return float(out[0].heading_rad[0] - ap.heading_rad)
+
+    assert first_heading(align_below_mps=50.0) > 0.1  # before the bar only: the heading stays
+    assert abs(first_heading(align_below_mps=50.0, align_past_bar=True)) < 1e-6
+    assert first_heading(align_below_mps=1.0, align_past_bar=True) > 0.1  # faster than the threshold
+    both = PredictorConfig(align_past_bar=True, past_bar_heading=True)
+    with pytest.raises(ValueError, match="contradict"):
+        TrajectoryPredictor(TrajectoryWeights.default(), scene.map, both)

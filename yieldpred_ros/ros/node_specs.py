@@ -240,6 +240,12 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         50.0,
     ),
     ParamSpec(
+        "align_past_bar",
+        False,
+        "align_below_mps applies past the stop bar too (for a tracker whose headings are noise; "
+        "contradicts past_bar_heading)",
+    ),
+    ParamSpec(
         "past_bar_heading",
         False,
         "past the stop bar (inside the junction) a moving vehicle's path runs along its own "

@@ -140,6 +140,11 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         raise ConfigError(
             f"parameter ca_blend_accel ({values['ca_blend_accel']!r}) must be one of {', '.join(accels)}"
         )
+    if bool(values["align_past_bar"]) and bool(values["past_bar_heading"]):
+        raise ConfigError(
+            "parameters align_past_bar and past_bar_heading are both true; they contradict each "
+            "other (past the bar: the approach's axis, or the vehicle's heading): set one"
+        )
     budget, period = float(values["cycle_budget_s"]), float(values["period_s"])
     if budget >= period:
         raise ConfigError(
@@ -158,6 +163,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         launch_reference=bool(values["launch_from_accel"]),
         launch_blend=bool(values["launch_from_accel"]),
         align_below_mps=float(values["align_below_mps"]),
+        align_past_bar=bool(values["align_past_bar"]),
         past_bar_heading=bool(values["past_bar_heading"]),
     )
 

@@ -144,6 +144,13 @@ class PredictorConfig:
     at red or yellow 0.088 -> 0.077 m (IDM 0.080 m). On the real CommonRoad clips, whose
     orientations are measured, 1.006 -> 1.010 m (standing 0.138 -> 0.147 m, constant velocity
     0.162 m); 0.3 m/s gave the same on both."""
+    align_past_bar: bool = False
+    """``align_below_mps`` applies past the stop bar too (False: before the bar only). For a
+    tracker whose headings are noise (``config/noisy_tracker.yaml``): with the ``ngsim`` noise,
+    that overlay and ``align_below_mps`` 50 (development replay seed 4, first 10 minutes,
+    ``tools/dev_breakdown.py --truth``) every vehicle 1.143 -> 1.134 m (IDM 1.155 m), standing
+    past the bar 1.164 -> 1.029 m. Not for trackers that measure orientation: past the bar
+    vehicles turn (``past_bar_heading``, which it contradicts)."""
     past_bar_heading: bool = False
     """Past the stop bar (inside the junction, where the approach's axis no longer describes the
     road: turning vehicles), a moving vehicle's solved path keeps its step lengths but is laid
@@ -320,6 +327,11 @@ class TrajectoryPredictor:
         ):
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
+        if cfg.align_past_bar and cfg.past_bar_heading:
+            raise ValueError(
+                "align_past_bar and past_bar_heading contradict each other (past the bar: the "
+                "approach's axis, or the vehicle's heading): set one of them"
+            )
         self._lambda_config = replace(
             cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
         )  # the history also gives the reference speed: keep as much as its window needs
@@ -712,9 +724,11 @@ class TrajectoryPredictor:
         )
 
     def _heading(self, st: ApproachState) -> float:
-        """The path's initial heading relative to the approach (``align_below_mps``)."""
+        """The path's initial heading relative to the approach (``align_below_mps``,
+        ``align_past_bar``)."""
         slow = math.isfinite(st.speed_mps) and st.speed_mps < self.config.align_below_mps
-        return 0.0 if slow and st.distance_to_stop_bar_m > 0.0 else st.heading_rel_rad
+        where = st.distance_to_stop_bar_m > 0.0 or self.config.align_past_bar
+        return 0.0 if slow and where else st.heading_rel_rad
 
     @staticmethod
     def _v_lim(st: ApproachState) -> float:
