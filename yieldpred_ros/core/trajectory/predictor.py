@@ -74,9 +74,11 @@ CA_BLEND_ACCELS = ("reported", "speed_trend", "speed_trend_pass", "blend")
 INITIAL_ACCELS = ("reported", "speed_trend", "blend")
 """Values of ``PredictorConfig.initial_accel``."""
 
-CA_BLEND_MIN_SPEED_MPS = 0.3
-"""Only moving vehicles' paths are combined (the development replay's "moving": at least this
-fast): for one standing at the head of a green queue constant acceleration says it stays."""
+MOVING_MIN_SPEED_MPS = 0.3
+"""A vehicle at least this fast is moving (the evaluation's moving / standing split)."""
+CA_BLEND_MIN_SPEED_MPS = MOVING_MIN_SPEED_MPS
+"""Only moving vehicles' paths are combined: for one standing at the head of a green queue
+constant acceleration says it stays."""
 
 
 @dataclass(frozen=True)
@@ -977,7 +979,7 @@ class TrajectoryPredictor:
         if not (self.config.past_bar_heading and st.distance_to_stop_bar_m < 0.0):
             return path, psi
         psi0, v0 = st.heading_rel_rad, st.speed_mps
-        if not (math.isfinite(psi0) and math.isfinite(v0) and v0 >= CA_BLEND_MIN_SPEED_MPS):
+        if not (math.isfinite(psi0) and math.isfinite(v0) and v0 >= MOVING_MIN_SPEED_MPS):
             return path, psi
         s, lat, v, a = path
         x0, y0 = -st.distance_to_stop_bar_m, st.lateral_offset_m
