@@ -151,3 +151,39 @@ def test_unstamped_messages_wait_for_the_first_data_stamp_then_take_the_newest(s
     assert abs(got["/tracked_objects"][0] - first) < 1000 and abs(got["/tracked_objects"][-1] - last) < 1000
     assert got[topics.DIAGNOSTICS][:3] == [got["/tracked_objects"][0]] * 3
     assert got[topics.DIAGNOSTICS][3:] == [got["/tracked_objects"][-1]]
+
+
+def _stamped_cdr(stamp_ns: int) -> bytes:
+    """A little-endian CDR message that starts with a header stamp (all the recorder reads)."""
+    return b"\x00\x01\x00\x00" + struct.pack("<iI", stamp_ns // 10**9, stamp_ns % 10**9) + b"\x00" * 8
+
+
+@pytest.mark.ros
+def test_unstamped_messages_take_the_data_stamp_of_their_reception_not_callback(tmp_path: Path) -> None:
+    """Under load the executor may run a later data message's callback before an earlier
+    unstamped one's (another topic): the recorder goes by the middleware's reception time. The
+    callbacks are called here in such an order, with the message info rclpy passes."""
+    from yieldpred_ros.ros.recorder import Recorder
+
+    t0 = 1118846980 * 10**9
+    with lib.Probe("order_probe") as p:
+        rec = Recorder(tmp_path / "bag", [topics.TRACKED_OBJECTS, topics.DIAGNOSTICS], context=p.context)
+        try:
+            objs = rec.resolve_topic_name(topics.TRACKED_OBJECTS)
+            diag = rec.resolve_topic_name(topics.DIAGNOSTICS)
+
+            def at(received_ns: int) -> dict[str, int]:
+                return {"received_timestamp": received_ns, "source_timestamp": received_ns}
+
+            rec._on_message(objs, _stamped_cdr(t0), at(200))  # callbacks in this order;
+            rec._on_message(objs, _stamped_cdr(t0 + 10**8), at(300))  # received in another
+            rec._on_message(diag, b"\x00\x01\x00\x00", at(150))  # before any data: the first
+            rec._on_message(diag, b"\x00\x01\x00\x00", at(250))  # after the first only
+            rec._on_message(diag, b"\x00\x01\x00\x00", at(350))  # after both
+            rec._on_message(diag, b"\x00\x01\x00\x00", {})  # reception unknown: the newest
+        finally:
+            path = rec.close()
+            rec.destroy_node()
+    with Reader(path) as reader:
+        got = [log_ns for conn, log_ns, _ in reader.messages() if conn.topic == diag]
+    assert got == [t0, t0, t0 + 10**8, t0 + 10**8]

@@ -17,7 +17,10 @@ compression), ``metadata.yaml`` says ``ros_distro: jazzy``, and a message's log 
 the newest data stamp seen so far -- so a replay of 2005 data is recorded at 2005, not at the
 wall clock of the recording. Unstamped messages that arrive before any data stamp (the 1 Hz
 diagnostics, a map stamped 0) wait for the first one; if none ever comes (or no recorded
-topic has a stamp) they get the node clock at arrival.
+topic has a stamp) they get the node clock at arrival. "Seen so far" is in the order the
+middleware received the messages (``received_timestamp``), not the order their callbacks ran:
+under load the executor may take a later data message of one topic before an earlier unstamped
+message of another.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import functools
 import os
 import struct
 import threading
+from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -58,6 +62,9 @@ STAMPED_TYPES = frozenset(
 )
 #: unstamped messages held back until the first data stamp, at most (then: node clock)
 MAX_HELD = 10_000
+#: data messages remembered by reception time, to stamp an unstamped message whose callback ran
+#: after later data messages' (10 Hz topics: tens of seconds)
+DATA_HISTORY = 512
 
 
 def cdr_stamp_ns(data: bytes | memoryview) -> int | None:
@@ -110,6 +117,9 @@ class Recorder(Node):
         self._writer.open()
         self._stamped: set[str] = set()
         self._data_ns: int | None = None  # newest data stamp seen
+        self._first_data_ns: int | None = None
+        self._n_data = 0
+        self._data_hist: deque[tuple[int, int]] = deque(maxlen=DATA_HISTORY)  # (received ns, stamp)
         self._held: list[tuple[str, bytes, int]] = []  # topic, CDR, node clock at arrival
         self._lock = threading.Lock()
         self._closed = False
@@ -178,22 +188,44 @@ class Recorder(Node):
             cls, name, functools.partial(self._on_message, name), profile, raw=True
         )
 
-    def _on_message(self, name: str, data: bytes) -> None:
+    def _on_message(self, name: str, data: bytes, info: Any) -> None:
+        """rclpy passes ``info`` (the message info) because this takes two arguments."""
         stamp_ns = cdr_stamp_ns(data) if name in self._stamped else None
+        received = info.get("received_timestamp") if isinstance(info, dict) else None
+        received_ns = int(received) if isinstance(received, int) and received > 0 else None
         with self._lock:
             if self._closed:
                 return
             if stamp_ns is not None:
                 self._data_ns = stamp_ns if self._data_ns is None else max(self._data_ns, stamp_ns)
+                if self._first_data_ns is None:
+                    self._first_data_ns = stamp_ns
+                self._n_data += 1
+                if received_ns is not None:
+                    self._data_hist.append((received_ns, stamp_ns))
                 self._write_held(stamp_ns)
             elif self._data_ns is not None:
-                stamp_ns = self._data_ns
+                stamp_ns = self._data_stamp_at(received_ns)
             elif self._stamped and len(self._held) < MAX_HELD:
                 self._held.append((name, data, self.get_clock().now().nanoseconds))
                 return
             else:
                 stamp_ns = self.get_clock().now().nanoseconds
             self._write(name, stamp_ns, data)
+
+    def _data_stamp_at(self, received_ns: int | None) -> int:
+        """The newest data stamp among the data messages received before ``received_ns``; the
+        first data stamp if it was received before all of them (it would have been held back);
+        the newest seen if its reception time is unknown."""
+        assert self._data_ns is not None
+        if received_ns is None or not self._data_hist:
+            return self._data_ns
+        before = [stamp for rec, stamp in self._data_hist if rec <= received_ns]
+        if before:
+            return max(before)
+        if self._n_data <= len(self._data_hist) and self._first_data_ns is not None:
+            return self._first_data_ns  # every data message so far came after it
+        return min(stamp for _, stamp in self._data_hist)
 
     def _write(self, name: str, stamp_ns: int, data: bytes) -> None:
         self._writer.write(self._conns[name], stamp_ns, data)
