@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -699,6 +700,10 @@ def calibrate_models(bag: Path, model_dir: Path, *, progress: bool = True) -> di
     residuals = residuals_of(run.predictions, run.states, run.truth, replay.map)
     if len(residuals.instant) == 0:
         raise ConfigError(f"{bag}: no prediction with a full 3 s recorded future to calibrate on")
+    if progress:  # the fit is a minute on a 30-minute bag, after the chain's bar has ended
+        n_inst = int(residuals.instant.max()) + 1
+        print(f"fitting the position uncertainty on {n_inst} predictions (about a minute per 30 min of data)",
+              file=sys.stderr, flush=True)  # fmt: skip
     fitted = fit_uncertainty(residuals)
     info = {**fitted.info, "bag": str(bag), "chain_s": round(t1 - t0, 1),
             "fit_s": round(time.perf_counter() - t1, 1)}  # fmt: skip
