@@ -18,6 +18,10 @@
 # on the real CommonRoad clips, whose orientations are measured, it was worse (every vehicle
 # 1.010 -> 1.024 m, moving 1.635 -> 1.659 m); on the clean simulator it was better (0.533 ->
 # 0.525 m), its headings also from motion.
+# reference_smoothing_s: the PASS mode's observed reference is the highest recent speed, and
+# with speed noise (sd 0.5 m/s) the highest noisy sample sat ~0.6 m/s high, so fast followers
+# overshot. Its 1 s trailing mean instead (the speed trend's window): same replay 1.134 ->
+# 1.121 m, moving 1.322 -> 1.301 m (IDM 1.317 m). Not the default: clean 0.533 -> 0.536 m.
 /**/trajectory:
   ros__parameters:
     ca_blend_accel: speed_trend   # the last second's speed trend, not the reported acceleration
@@ -25,3 +29,4 @@
     launch_from_accel: false      # a noisy acceleration is not a launch
     align_below_mps: 50.0         # every vehicle points along its approach (the parameter's maximum)
     align_past_bar: true          # past the stop bar too
+    reference_smoothing_s: 1.0    # the highest recent speed of 1 s means, not of noisy samples

@@ -58,6 +58,7 @@
     ca_blend_accel: speed_trend_pass  # reported | speed_trend | blend | speed_trend_pass (trend for PASS, reported for STOP)
     launch_from_accel: true   # a slow vehicle accelerating above 0.3 m/s^2 is pulling away: predicted to get up to speed
     align_below_mps: 1.0      # before the bar a vehicle slower than this points along its approach (its heading from motion is noise)
+    reference_smoothing_s: 0.0  # > 0: the reference speed from the speeds' trailing mean over this window (noisy trackers) [s]
     align_past_bar: false     # true: align_below_mps past the stop bar too (a tracker whose headings are noise)
     past_bar_heading: false   # true: past the stop bar a moving vehicle's path runs along its heading (turns); for trackers that measure orientation
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s

@@ -617,3 +617,20 @@ def test_traj_align_past_bar_extends_the_alignment_into_the_junction(scene: Synt
     both = PredictorConfig(align_past_bar=True, past_bar_heading=True)
     with pytest.raises(ValueError, match="contradict"):
         TrajectoryPredictor(TrajectoryWeights.default(), scene.map, both)
+
+
+def test_traj_reference_smoothing_takes_the_highest_mean_not_the_highest_noise_sample() -> None:
+    """``reference_smoothing_s``: with speeds alternating 10 +- 1 m/s the highest sample is 11,
+    the highest 1 s trailing mean ~10; the mean is causal (a speed never sees later ones)."""
+    from yieldpred_ros.core.trajectory.reference import ReferenceSpeedConfig, reference_speed, trailing_mean
+
+    t = np.round(np.arange(0.0, 6.0, 0.1), 10)
+    v = 10.0 + np.where(np.arange(len(t)) % 2 == 0, 1.0, -1.0)
+    cfg = ReferenceSpeedConfig()
+    raw = reference_speed(t, v, float(t[-1]), 30.0, cfg)
+    smooth = reference_speed(t, trailing_mean(t, v, 1.0), float(t[-1]), 30.0, cfg)
+    assert raw == pytest.approx(11.0) and abs(smooth - 10.0) < 0.2
+    w = trailing_mean(t, v, 1.0)
+    np.testing.assert_allclose(w[0], v[0])  # only itself so far
+    np.testing.assert_allclose(w[3], v[:4].mean())
+    np.testing.assert_allclose(trailing_mean(t, v, 0.0), v)

@@ -32,6 +32,9 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
     assert predictor_config({**DEFAULTS, "ca_blend_accel": "reported"}).ca_blend_accel == "reported"
     with pytest.raises(ConfigError, match=r"parameter ca_blend_accel \('smooth'\) must be one of"):
         predictor_config({**DEFAULTS, "ca_blend_accel": "smooth"})
+    for name, value in (("reference_smoothing_s", 1.0), ("align_past_bar", True), ("align_below_mps", 50.0)):
+        assert getattr(predictor_config(DEFAULTS), name) == getattr(PredictorConfig(), name)
+        assert getattr(predictor_config({**DEFAULTS, name: value}), name) == value
 
 
 @pytest.mark.parametrize(

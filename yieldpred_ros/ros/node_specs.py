@@ -240,6 +240,14 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         50.0,
     ),
     ParamSpec(
+        "reference_smoothing_s",
+        0.0,
+        "the observed reference speed (the highest recent speed) from the speeds' trailing mean "
+        "over this window, not the highest noisy sample; 0: the speeds as reported [s]",
+        0.0,
+        5.0,
+    ),
+    ParamSpec(
         "align_past_bar",
         False,
         "align_below_mps applies past the stop bar too (for a tracker whose headings are noise; "

@@ -164,6 +164,7 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         launch_blend=bool(values["launch_from_accel"]),
         align_below_mps=float(values["align_below_mps"]),
         align_past_bar=bool(values["align_past_bar"]),
+        reference_smoothing_s=float(values["reference_smoothing_s"]),
         past_bar_heading=bool(values["past_bar_heading"]),
     )
 

@@ -39,7 +39,13 @@ from yieldpred_ros.core.trajectory.optimizer import (
     WarmStart,
 )
 from yieldpred_ros.core.trajectory.queue import QueueConfig, QueueSlot, launch_step, queue_slot, red_end_time
-from yieldpred_ros.core.trajectory.reference import LIMIT, ReferenceSpeedConfig, reference_speed, speed_trend
+from yieldpred_ros.core.trajectory.reference import (
+    LIMIT,
+    ReferenceSpeedConfig,
+    reference_speed,
+    speed_trend,
+    trailing_mean,
+)
 from yieldpred_ros.core.trajectory.uncertainty import UncertaintyModel
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import (
@@ -115,6 +121,15 @@ class PredictorConfig:
     "speed_trend", 1.194 m with the latter alone)."""
     accel_window_s: float = 1.0
     """Window of the speed trend [s]."""
+    reference_smoothing_s: float = 0.0
+    """The observed reference speed (the highest speed over the reference's window) taken from
+    the speeds' trailing mean over this window [s]; 0: the speeds as reported. With noisy speeds
+    the highest sample is the noise's: with the ``ngsim`` profile (speed sd 0.5 m/s) it sat
+    ~0.6 m/s above the true speed, and fast followers overshot (along-track bias at 3 s +0.68 m
+    on green, IDM +0.14 m). ``config/noisy_tracker.yaml`` sets 1 s (the speed trend's window).
+    Noisy development replay (seed 4, first 10 minutes, with that overlay): every vehicle
+    1.134 -> 1.121 m (0.5 s: 1.129 m), moving 1.322 -> 1.301 m (IDM 1.317 m). Not the default:
+    on the clean replay 0.533 -> 0.536 m (the real clips 1.010 -> 1.005 m)."""
     launch_reference: bool = True
     """With the observed reference speed: a vehicle slower than half the limit whose reported
     acceleration is above the reference's ``accel_mps2`` is getting up to speed (a queue head
@@ -745,6 +760,8 @@ class TrajectoryPredictor:
         if self.config.launch_reference and self._launching(st, v_lim):
             return math.nan
         t, v = self._history_arrays(st.vehicle_id)
+        if self.config.reference_smoothing_s > 0.0:
+            v = trailing_mean(t, v, self.config.reference_smoothing_s)
         ceiling = self.config.optimizer.speed_ceiling_factor * v_lim
         return reference_speed(t, v, st.stamp_s if at_s is None else at_s, ceiling, ref)
 

@@ -26,6 +26,22 @@ from yieldpred_ros.core.types import FloatArray
 KINDS = ("limit", "observed")
 
 
+def trailing_mean(t: FloatArray, v: FloatArray, window_s: float) -> FloatArray:
+    """Each speed replaced by the mean of the speeds observed over the ``window_s`` up to it
+    (causal; ``t`` ascending): the observed reference's highest speed is then not the highest
+    noise sample of a tracker whose speeds are noisy."""
+    import numpy as np
+
+    t, v = np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64)
+    if len(v) < 2 or not window_s > 0.0:
+        return v
+    csum = np.concatenate(([0.0], np.cumsum(v)))
+    first = np.searchsorted(t, t - window_s + 1e-9, side="left")
+    upto = np.arange(1, len(v) + 1)
+    out: FloatArray = (csum[upto] - csum[first]) / (upto - first)
+    return out
+
+
 @dataclass(frozen=True)
 class ReferenceSpeedConfig:
     """How the PASS mode's target speed is chosen (saved with the weights it was learned with)."""
