@@ -20,6 +20,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from yieldpred_ros.core.trajectory.kernels import kernel_array, trend_k, window_max_k
 from yieldpred_ros.core.types import FloatArray
 
@@ -30,8 +32,6 @@ def trailing_mean(t: FloatArray, v: FloatArray, window_s: float) -> FloatArray:
     """Each speed replaced by the mean of the speeds observed over the ``window_s`` up to it
     (causal; ``t`` ascending): the observed reference's highest speed is then not the highest
     noise sample of a tracker whose speeds are noisy."""
-    import numpy as np
-
     t, v = np.asarray(t, dtype=np.float64), np.asarray(v, dtype=np.float64)
     if len(v) < 2 or not window_s > 0.0:
         return v

@@ -375,6 +375,12 @@ class FitConfig:
     """Level the inflation is fitted at."""
 
 
+def _quadratic(coef: Sequence[float] | FloatArray, h: FloatArray) -> FloatArray:
+    """a + b h + c h^2 of ``coef`` (a, b, c): a sigma curve before inflation."""
+    out: FloatArray = coef[0] + coef[1] * h + coef[2] * h * h
+    return out
+
+
 def _fit_curve(w: FloatArray, s2: FloatArray, h: FloatArray, floor: float) -> tuple[float, float, float]:
     """a, b, c >= 0 (a >= floor) maximising sum_j -W_j log sigma_j - S_j / (2 sigma_j^2)."""
     wsum = float(w.sum())
@@ -383,7 +389,7 @@ def _fit_curve(w: FloatArray, s2: FloatArray, h: FloatArray, floor: float) -> tu
     rms = np.sqrt(np.maximum(s2 / np.maximum(w, 1e-12), floor**2))
 
     def nll(p: FloatArray) -> tuple[float, FloatArray]:
-        sig = np.maximum(p[0] + p[1] * h + p[2] * h * h, 1e-9)
+        sig = np.maximum(_quadratic(p, h), 1e-9)
         f = float(np.sum(w * np.log(sig) + s2 / (2.0 * sig * sig))) / wsum
         g_sig = (w / sig - s2 / sig**3) / wsum
         return f, np.array([g_sig.sum(), (g_sig * h).sum(), (g_sig * h * h).sum()])
@@ -481,8 +487,7 @@ def _fit(r: ResidualSet, cfg: FitConfig) -> UncertaintyModel:
     for b in model.bins:
         sel = members[b.key()]
         w = resp[sel]
-        curve_a = np.asarray(b.along[0] + b.along[1] * h + b.along[2] * h * h)
-        curve_c = np.asarray(b.cross[0] + b.cross[1] * h + b.cross[2] * h * h)
+        curve_a, curve_c = _quadratic(b.along, h), _quadratic(b.cross, h)
         kas, kcs, ws = [], [], []
         for j in range(len(h)):
             ka, kc = _step_inflation(
