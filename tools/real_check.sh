@@ -8,7 +8,8 @@
 #
 # Environment: YIELDPRED (the command; default .venv/bin/yieldpred of this checkout, else
 # `yieldpred` on PATH), MODELS (default config/models), CONVERT_ARGS (extra arguments for
-# `yieldpred convert`, e.g. --estimate-stop-bars).
+# `yieldpred convert`, e.g. --estimate-stop-bars), PARAMS (a trajectory-node params file for
+# `yieldpred evaluate --params`, e.g. config/oriented_tracker.yaml).
 # Exit status: 0 when every network was converted and evaluated, 1 otherwise (the table shows
 # what did evaluate).
 set -euo pipefail
@@ -83,11 +84,12 @@ for line in "${groups[@]}"; do
   bag=$out/bags/$net
   [[ -d $bag ]] || continue
   if ! "$yp" evaluate --bag "$bag" --models "$models" --report "$out/reports/$net.json" --quiet \
-      >"$out/logs/$net.evaluate.log" 2>&1; then
+      ${PARAMS:+--params "$PARAMS"} >"$out/logs/$net.evaluate.log" 2>&1; then
     echo "== $net: evaluate failed: $(tail -n 1 "$out/logs/$net.evaluate.log")"
     status=1
   fi
 done
 
+[[ -n ${PARAMS:-} ]] && echo "trajectory-node parameters: $PARAMS"
 "$py" "$root/tools/real_check_table.py" "$out/reports" || status=1
 exit $status

@@ -32,7 +32,12 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
     assert predictor_config({**DEFAULTS, "ca_blend_accel": "reported"}).ca_blend_accel == "reported"
     with pytest.raises(ConfigError, match=r"parameter ca_blend_accel \('smooth'\) must be one of"):
         predictor_config({**DEFAULTS, "ca_blend_accel": "smooth"})
-    for name, value in (("reference_smoothing_s", 1.0), ("align_past_bar", True), ("align_below_mps", 50.0)):
+    for name, value in (
+        ("reference_smoothing_s", 1.0),
+        ("align_past_bar", True),
+        ("align_below_mps", 50.0),
+        ("past_bar_turns", True),
+    ):
         assert getattr(predictor_config(DEFAULTS), name) == getattr(PredictorConfig(), name)
         assert getattr(predictor_config({**DEFAULTS, name: value}), name) == value
 
@@ -44,6 +49,7 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
         ({"cycle_budget_s": 0.5}, "cycle_budget_s"),
         ({"period_s": 0.2}, "period_s"),
         ({"align_past_bar": True, "past_bar_heading": True}, "align_past_bar and past_bar_heading"),
+        ({"align_past_bar": True, "past_bar_turns": True}, "align_past_bar and past_bar_turns"),
     ],
 )
 def test_bad_values_are_refused(change: dict[str, object], named: str) -> None:

@@ -261,6 +261,14 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
         "orientation; headings derived from the motion make it worse",
     ),
     ParamSpec(
+        "past_bar_turns",
+        False,
+        "past the stop bar a moving vehicle heading 0.15 rad or more off its approach's axis is "
+        "predicted to turn that way onto the departure road of the approach running that way, "
+        "at a comfortable lateral acceleration: for trackers that measure orientation "
+        "(contradicts align_past_bar)",
+    ),
+    ParamSpec(
         "horizon_s",
         3.0,
         "prediction horizon [s], a multiple of the optimiser's 0.1 s step (the shipped weights and "

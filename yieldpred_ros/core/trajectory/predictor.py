@@ -46,6 +46,7 @@ from yieldpred_ros.core.trajectory.reference import (
     speed_trend,
     trailing_mean,
 )
+from yieldpred_ros.core.trajectory.turns import TURN_MIN_HEADING_RAD, along_curve, exit_approach, turn_curve
 from yieldpred_ros.core.trajectory.uncertainty import UncertaintyModel
 from yieldpred_ros.core.trajectory.weights_file import TrajectoryWeights
 from yieldpred_ros.core.types import (
@@ -183,6 +184,18 @@ class PredictorConfig:
     the position noise (its sign matched the coming turn's in 53 % of such predictions), so it
     is off by default. Following the heading's rate of turn was worse on the real clips too
     (1.659 m)."""
+    past_bar_turns: bool = False
+    """Past the stop bar, a moving vehicle whose measured heading is ``TURN_MIN_HEADING_RAD``
+    (0.15 rad) or more off its approach's axis is predicted to turn that way by a quarter turn
+    onto the departure road of the approach that runs the way it turns (``core.trajectory.turns``:
+    from the map's approaches, no lanelets through the junction needed), its solved step lengths
+    laid along the curve and held to a comfortable lateral acceleration there; False (default):
+    as ``past_bar_heading`` says. For trackers that measure orientation, with
+    ``past_bar_heading`` (``config/oriented_tracker.yaml``); it contradicts ``align_past_bar``.
+    On the real CommonRoad clips (``tools/real_check.sh``'s bags, a dev script), with
+    ``past_bar_heading``: the 22 moving predictions past the bar that turn more than 0.3 rad
+    in 3 s 3.16 -> 2.21 m (constant velocity 2.56 m), moving vehicles 1.597 -> 1.516 m
+    (constant velocity 1.860 m)."""
     cannot_stop_passes: bool = True
     """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
@@ -344,11 +357,12 @@ class TrajectoryPredictor:
         ):
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
-        if cfg.align_past_bar and cfg.past_bar_heading:
-            raise ValueError(
-                "align_past_bar and past_bar_heading contradict each other (past the bar: the "
-                "approach's axis, or the vehicle's heading): set one of them"
-            )
+        for other in ("past_bar_heading", "past_bar_turns"):
+            if cfg.align_past_bar and getattr(cfg, other):
+                raise ValueError(
+                    f"align_past_bar and {other} contradict each other (past the bar: the "
+                    "approach's axis, or the vehicle's heading): set one of them"
+                )
         self._lambda_config = replace(
             cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
         )  # the history also gives the reference speed: keep as much as its window needs
@@ -991,9 +1005,11 @@ class TrajectoryPredictor:
     def _along_heading(
         self, st: ApproachState, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray], psi: FloatArray
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, FloatArray], FloatArray]:
-        """``path`` (s, l, v, a) past the bar laid along the vehicle's heading with its step
-        lengths kept (``PredictorConfig.past_bar_heading``); before the bar as it is."""
-        if not (self.config.past_bar_heading and st.distance_to_stop_bar_m < 0.0):
+        """``path`` (s, l, v, a) past the bar laid along a turn (``PredictorConfig.past_bar_turns``)
+        or the vehicle's heading (``past_bar_heading``) with its step lengths kept (a turn: held
+        to the curve's speed); before the bar, or with neither, as it is."""
+        cfg = self.config
+        if not ((cfg.past_bar_heading or cfg.past_bar_turns) and st.distance_to_stop_bar_m < 0.0):
             return path, psi
         psi0, v0 = st.heading_rel_rad, st.speed_mps
         if not (math.isfinite(psi0) and math.isfinite(v0) and v0 >= MOVING_MIN_SPEED_MPS):
@@ -1001,6 +1017,15 @@ class TrajectoryPredictor:
         s, lat, v, a = path
         x0, y0 = -st.distance_to_stop_bar_m, st.lateral_offset_m
         step = np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
+        if cfg.past_bar_turns and abs(psi0) >= TURN_MIN_HEADING_RAD and self.map is not None:
+            ap = self.map.find(st.intersection_id, st.direction, st.movement)
+            exit_ap = exit_approach(self.map, ap, psi0) if ap is not None else None
+            curve = turn_curve(ap, exit_ap, x0, y0, psi0) if ap is not None and exit_ap is not None else None
+            if curve is not None:
+                ts, tl, heading, tv, ta = along_curve(*curve, step, v0, cfg.optimizer.dt_s)
+                return (ts, tl, tv, ta), heading
+        if not cfg.past_bar_heading:
+            return path, psi
         dist = np.cumsum(step)
         return (x0 + math.cos(psi0) * dist, y0 + math.sin(psi0) * dist, v, a), np.full(len(s), psi0)
 
