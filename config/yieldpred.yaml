@@ -26,6 +26,7 @@
     heading_tolerance_deg: 60.0
     lateral_margin_m: 1.0
     max_leader_gap_m: 120.0
+    beside_overlap_m: 1.0     # a vehicle ahead overlapping the follower by more than this drives beside it, not ahead [m]
     tti_cap_s: 15.0
     tti_speed_floor_mps: 0.5
     reset_backjump_s: 5.0     # a stamp this far back restarts the timeline (replay --loop) [s]

@@ -139,9 +139,20 @@ def test_assoc_leader_beyond_max_gap_is_ignored() -> None:
     assert states_by_id(a)[2].leader_id == -1
 
 
-def test_assoc_overlapping_detections_keep_negative_gap() -> None:
-    a = ApproachAssociator(ONE).associate(TrackedObjectFrame(5.0, (car(1, -20.0), car(2, -21.0))), GREEN)
-    assert states_by_id(a)[2].gap_m == pytest.approx(-3.0)
+def test_assoc_a_vehicle_beside_is_no_leader_but_a_small_overlap_is() -> None:
+    """Overlapping by more than ``beside_overlap_m`` (1 m) the one ahead drives beside the
+    follower (two lanes taken as one): the leader is the nearest one ahead that does not
+    overlap, or none; a box overlap within 1 m (tracker error) keeps its negative gap."""
+    def leaders(*cars: TrackedObject) -> dict[int, ApproachState]:
+        return states_by_id(ApproachAssociator(ONE).associate(TrackedObjectFrame(5.0, cars), GREEN))
+
+    by = leaders(car(1, -20.0), car(2, -21.0))
+    assert by[2].leader_id == -1 and math.isnan(by[2].gap_m)
+    by = leaders(car(3, -5.0), car(1, -20.0), car(2, -21.0))
+    assert (by[1].leader_id, by[2].leader_id) == (3, 3)
+    assert by[2].gap_m == pytest.approx(-5.0 - L - -21.0)
+    by = leaders(car(1, -20.0), car(2, -23.5))
+    assert by[2].leader_id == 1 and by[2].gap_m == pytest.approx((-20.0 - L) - -23.5)
 
 
 def test_assoc_yellow_timing_is_aged_to_the_frame_stamp() -> None:

@@ -65,6 +65,12 @@ class AssociationConfig:
     """Upper bound of TTI (see the class docstring)."""
     max_leader_gap_m: float = 120.0
     """A vehicle farther ahead than this (bumper to bumper) is not a leader."""
+    beside_overlap_m: float = 1.0
+    """A vehicle ahead in the lane whose rear is more than this behind the follower's front
+    overlaps it: it drives beside it (two lanes taken as one, a lane change), so it is no
+    leader; the nearest one ahead that does not overlap is. On the real CommonRoad clips two
+    Peachtree vehicles side by side at 11 m/s were each other's leader 4.3 m "behind" (a gap of
+    -4.3 m), and their paths braked for it."""
     turning_heading_rad: float = 0.1
     """A vehicle past the stop bar heading more than this off the approach is turning out of
     the lane (a left-turner waiting in the junction): it is no leader, the one ahead of it is.
@@ -86,6 +92,7 @@ class AssociationConfig:
             ("tti_speed_floor_mps", self.tti_speed_floor_mps, self.tti_speed_floor_mps > 0.0),
             ("tti_cap_s", self.tti_cap_s, self.tti_cap_s > 0.0),
             ("max_leader_gap_m", self.max_leader_gap_m, self.max_leader_gap_m > 0.0),
+            ("beside_overlap_m", self.beside_overlap_m, self.beside_overlap_m >= 0.0),
             ("turning_heading_rad", self.turning_heading_rad, 0.0 < self.turning_heading_rad <= math.pi),
             ("spat_staleness_s", self.spat_staleness_s, self.spat_staleness_s >= 0.0),
             ("negative_speed_tolerance_mps", self.negative_speed_tolerance_mps,
@@ -322,7 +329,7 @@ class ApproachAssociator:
         s_front = -d
 
         # leader: the nearest row ahead in the sort on the same approach and lane that is not
-        # turning out of it past the bar
+        # turning out of it past the bar, nor beside the follower (overlapping it)
         rel_r = rel[rows, a]
         leads = ~((d < 0.0) & (np.abs(rel_r) > cfg.turning_heading_rad))
         leader_id = np.full(m, -1, dtype=np.int64)
@@ -333,7 +340,16 @@ class ApproachAssociator:
             prev = np.concatenate([[-1], last[:-1]])  # nearest leading row before each row
             pj = np.maximum(prev, 0)
             g = (s_front[pj] - ln[pj]) - s_front
-            ok = (prev >= 0) & (a[pj] == a) & (lane[pj] == lane) & (g <= cfg.max_leader_gap_m)
+            same = (prev >= 0) & (a[pj] == a) & (lane[pj] == lane)
+            beside = same & (g < -cfg.beside_overlap_m)
+            while beside.any():  # the next leading row ahead of the one beside
+                k = np.flatnonzero(beside)
+                prev[k] = np.where(pj[k] > 0, last[np.maximum(pj[k] - 1, 0)], -1)
+                pj[k] = np.maximum(prev[k], 0)
+                g[k] = (s_front[pj[k]] - ln[pj[k]]) - s_front[k]
+                same[k] = (prev[k] >= 0) & (a[pj[k]] == a[k]) & (lane[pj[k]] == lane[k])
+                beside[k] = same[k] & (g[k] < -cfg.beside_overlap_m)
+            ok = same & (g <= cfg.max_leader_gap_m)
             idx = np.flatnonzero(ok)
             leader_id[idx] = ids[rows[pj[idx]]]
             gap[idx] = g[idx]

@@ -85,6 +85,14 @@ PERCEPTION_SPECS: list[ParamSpec] = [
     ParamSpec("heading_tolerance_deg", 60.0, "largest heading difference to an approach [deg]", 1.0, 180.0),
     ParamSpec("lateral_margin_m", 1.0, "how far beside the stop bar a vehicle may be [m]", 0.0, 20.0),
     ParamSpec("max_leader_gap_m", 120.0, "farther ahead than this is not a leader [m]", 1.0, 1000.0),
+    ParamSpec(
+        "beside_overlap_m",
+        1.0,
+        "a vehicle ahead in the lane whose rear is more than this behind the follower's front "
+        "drives beside it and is not its leader [m]",
+        0.0,
+        20.0,
+    ),
     ParamSpec("tti_cap_s", 15.0, "upper bound of time to intersection [s]", 0.5, 120.0),
     ParamSpec("tti_speed_floor_mps", 0.5, "speed floor in the time-to-intersection ratio [m/s]", 0.01, 10.0),
     ParamSpec(

@@ -66,6 +66,7 @@ def association_config(values: Mapping[str, Value]) -> AssociationConfig:
         tti_speed_floor_mps=float(values["tti_speed_floor_mps"]),
         tti_cap_s=float(values["tti_cap_s"]),
         max_leader_gap_m=float(values["max_leader_gap_m"]),
+        beside_overlap_m=float(values["beside_overlap_m"]),
         spat_staleness_s=float(values["stale_spat_s"]),
     )
 
