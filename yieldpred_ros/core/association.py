@@ -343,12 +343,12 @@ class ApproachAssociator:
             same = (prev >= 0) & (a[pj] == a) & (lane[pj] == lane)
             beside = same & (g < -cfg.beside_overlap_m)
             while beside.any():  # the next leading row ahead of the one beside
-                k = np.flatnonzero(beside)
-                prev[k] = np.where(pj[k] > 0, last[np.maximum(pj[k] - 1, 0)], -1)
-                pj[k] = np.maximum(prev[k], 0)
-                g[k] = (s_front[pj[k]] - ln[pj[k]]) - s_front[k]
-                same[k] = (prev[k] >= 0) & (a[pj[k]] == a[k]) & (lane[pj[k]] == lane[k])
-                beside[k] = same[k] & (g[k] < -cfg.beside_overlap_m)
+                kb = np.flatnonzero(beside)
+                prev[kb] = np.where(pj[kb] > 0, last[np.maximum(pj[kb] - 1, 0)], -1)
+                pj[kb] = np.maximum(prev[kb], 0)
+                g[kb] = (s_front[pj[kb]] - ln[pj[kb]]) - s_front[kb]
+                same[kb] = (prev[kb] >= 0) & (a[pj[kb]] == a[kb]) & (lane[pj[kb]] == lane[kb])
+                beside[kb] = same[kb] & (g[kb] < -cfg.beside_overlap_m)
             ok = same & (g <= cfg.max_leader_gap_m)
             idx = np.flatnonzero(ok)
             leader_id[idx] = ids[rows[pj[idx]]]
