@@ -62,7 +62,7 @@
     reference_smoothing_s: 0.0  # > 0: the reference speed from the speeds' trailing mean over this window (noisy trackers) [s]
     align_past_bar: false     # true: align_below_mps past the stop bar too (a tracker whose headings are noise)
     past_bar_heading: false   # true: past the stop bar a moving vehicle's path runs along its heading (turns); for trackers that measure orientation
-    past_bar_turns: false     # true: past the bar a vehicle heading 0.15 rad or more off the axis turns onto the crossing road (config/oriented_tracker.yaml)
+    past_bar_turns: true      # past the bar a vehicle heading 0.15 rad or more off the axis turns onto the crossing road (false: as past_bar_heading says)
     horizon_s: 3.0            # multiple of 0.1 s; the shipped models were learned at 3 s
     max_vehicles: 300         # nearest the bar first; the rest counted on /diagnostics
     marker_line_width_m: 0.4

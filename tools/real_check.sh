@@ -9,7 +9,7 @@
 # Environment: YIELDPRED (the command; default .venv/bin/yieldpred of this checkout, else
 # `yieldpred` on PATH), MODELS (default config/models), CONVERT_ARGS (extra arguments for
 # `yieldpred convert`, e.g. --estimate-stop-bars), PARAMS (a trajectory-node params file for
-# `yieldpred evaluate --params`, e.g. config/oriented_tracker.yaml).
+# `yieldpred evaluate --params`, e.g. config/noisy_tracker.yaml).
 # Exit status: 0 when every network was converted and evaluated, 1 otherwise (the table shows
 # what did evaluate).
 set -euo pipefail

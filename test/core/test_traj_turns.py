@@ -75,9 +75,10 @@ def test_the_speed_on_the_curve_is_held_to_the_lateral_acceleration() -> None:
 
 
 def test_the_predictor_turns_a_vehicle_past_the_bar_only_with_past_bar_turns() -> None:
-    """A moving vehicle past the bar heading 0.4 rad left of its axis: with ``past_bar_turns``
+    """A moving vehicle past the bar heading 0.4 rad left of its axis: with ``past_bar_turns`` (default)
     its path ends heading north, on the northbound departure road; without, along its heading
-    (``past_bar_heading``) or the optimiser's; a small heading is not a turn."""
+    (``past_bar_heading``) or the optimiser's; a small heading is not a turn, nor an aligned
+    one."""
     scene = simulate_scene(5, duration_s=80.0)
 
     def states(t: float) -> list[ApproachState]:
@@ -100,14 +101,16 @@ def test_the_predictor_turns_a_vehicle_past_the_bar_only_with_past_bar_turns() -
         assert not best.fallback and best.mode == Intention.PASS
         return best
 
-    turned, straight = path(past_bar_turns=True, past_bar_heading=True), path(past_bar_heading=True)
+    turned, straight = path(), path(past_bar_turns=False, past_bar_heading=True)  # on by default
     assert wrap_angle(turned.heading_rad[-1] - NB.heading_rad) == pytest.approx(0.0, abs=0.15)
     assert wrap_angle(straight.heading_rad[-1] - EB.heading_rad) == pytest.approx(0.4, abs=1e-9)
     _, l_nb = NB.to_road_array(turned.x_m[-5:], turned.y_m[-5:])
     assert np.abs(l_nb).max() < 1.5  # on the departure road, about its axis
     # a heading under the threshold is not a turn: as past_bar_heading alone
-    small_t, small_h = path(0.1, past_bar_turns=True, past_bar_heading=True), path(0.1, past_bar_heading=True)
+    small_t = path(0.1, past_bar_heading=True)
+    small_h = path(0.1, past_bar_turns=False, past_bar_heading=True)
     np.testing.assert_array_equal(small_t.x_m, small_h.x_m)
-    with pytest.raises(ValueError, match="align_past_bar and past_bar_turns"):
-        cfg = PredictorConfig(align_past_bar=True, past_bar_turns=True)
-        TrajectoryPredictor(TrajectoryWeights.default(), FOUR_WAY, cfg)
+    # where the predictor aligns the vehicle with its approach (align_past_bar below
+    # align_below_mps) it has no heading to turn by: as the alignment alone
+    aligned = {"align_past_bar": True, "align_below_mps": 50.0}
+    np.testing.assert_array_equal(path(**aligned).x_m, path(past_bar_turns=False, **aligned).x_m)

@@ -49,7 +49,6 @@ def test_ca_blend_reaches_the_predictor_and_defaults_as_offline() -> None:
         ({"cycle_budget_s": 0.5}, "cycle_budget_s"),
         ({"period_s": 0.2}, "period_s"),
         ({"align_past_bar": True, "past_bar_heading": True}, "align_past_bar and past_bar_heading"),
-        ({"align_past_bar": True, "past_bar_turns": True}, "align_past_bar and past_bar_turns"),
     ],
 )
 def test_bad_values_are_refused(change: dict[str, object], named: str) -> None:

@@ -29,16 +29,6 @@ def test_noisy_tracker_overlay_changes_only_the_combination_and_the_launch() -> 
     assert not noisy.launch_reference and not noisy.launch_blend
 
 
-def test_oriented_tracker_overlay_changes_only_the_junction_paths() -> None:
-    import dataclasses
-
-    base = predictor_config_from_params(CONFIG / "yieldpred.yaml")
-    oriented = predictor_config_from_params(CONFIG / "oriented_tracker.yaml")
-    assert not base.past_bar_heading and not base.past_bar_turns
-    assert oriented.past_bar_heading and oriented.past_bar_turns
-    assert dataclasses.replace(oriented, past_bar_heading=False, past_bar_turns=False) == base
-
-
 def test_shipped_params_warn_at_the_documented_red_light_threshold() -> None:
     """config/yieldpred.yaml, the node's declared default and the scored default are one value
     (chosen on development runs, core/red_light.py): a file that drifts would publish warnings at

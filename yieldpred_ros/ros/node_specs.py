@@ -270,11 +270,11 @@ TRAJECTORY_SPECS: list[ParamSpec] = [
     ),
     ParamSpec(
         "past_bar_turns",
-        False,
+        True,
         "past the stop bar a moving vehicle heading 0.15 rad or more off its approach's axis is "
         "predicted to turn that way onto the departure road of the approach running that way, "
-        "at a comfortable lateral acceleration: for trackers that measure orientation "
-        "(contradicts align_past_bar)",
+        "at a comfortable lateral acceleration (where the heading is used: not with "
+        "align_past_bar below align_below_mps)",
     ),
     ParamSpec(
         "horizon_s",

@@ -140,12 +140,11 @@ def predictor_config(values: Mapping[str, Value]) -> Any:
         raise ConfigError(
             f"parameter ca_blend_accel ({values['ca_blend_accel']!r}) must be one of {', '.join(accels)}"
         )
-    for other in ("past_bar_heading", "past_bar_turns"):
-        if bool(values["align_past_bar"]) and bool(values[other]):
-            raise ConfigError(
-                f"parameters align_past_bar and {other} are both true; they contradict each "
-                "other (past the bar: the approach's axis, or the vehicle's heading): set one"
-            )
+    if bool(values["align_past_bar"]) and bool(values["past_bar_heading"]):
+        raise ConfigError(
+            "parameters align_past_bar and past_bar_heading are both true; they contradict each "
+            "other (past the bar: the approach's axis, or the vehicle's heading): set one"
+        )
     budget, period = float(values["cycle_budget_s"]), float(values["period_s"])
     if budget >= period:
         raise ConfigError(

@@ -184,18 +184,20 @@ class PredictorConfig:
     the position noise (its sign matched the coming turn's in 53 % of such predictions), so it
     is off by default. Following the heading's rate of turn was worse on the real clips too
     (1.659 m)."""
-    past_bar_turns: bool = False
-    """Past the stop bar, a moving vehicle whose measured heading is ``TURN_MIN_HEADING_RAD``
-    (0.15 rad) or more off its approach's axis is predicted to turn that way by a quarter turn
-    onto the departure road of the approach that runs the way it turns (``core.trajectory.turns``:
-    from the map's approaches, no lanelets through the junction needed), its solved step lengths
-    laid along the curve and held to a comfortable lateral acceleration there; False (default):
-    as ``past_bar_heading`` says. For trackers that measure orientation, with
-    ``past_bar_heading`` (``config/oriented_tracker.yaml``); it contradicts ``align_past_bar``.
-    On the real CommonRoad clips (``tools/real_check.sh``'s bags, a dev script), with
-    ``past_bar_heading``: the 22 moving predictions past the bar that turn more than 0.3 rad
-    in 3 s 3.16 -> 2.21 m (constant velocity 2.56 m), moving vehicles 1.597 -> 1.516 m
-    (constant velocity 1.860 m)."""
+    past_bar_turns: bool = True
+    """Past the stop bar, a moving vehicle whose heading (as the path uses it: not where
+    ``align_past_bar`` aligns it) is ``TURN_MIN_HEADING_RAD`` (0.15 rad) or more off its
+    approach's axis is predicted to turn that way by a quarter turn onto the departure road of
+    the approach that runs the way it turns (``core.trajectory.turns``: from the map's
+    approaches, no lanelets through the junction needed), its solved step lengths laid along
+    the curve and held to a comfortable lateral acceleration there; False: as
+    ``past_bar_heading`` says (before 2026-12-24). On the real CommonRoad clips
+    (``tools/real_check.sh``, development; a dev script gave the by-group figures) the 22
+    moving predictions past the bar that turn more than 0.3 rad in 3 s were 3.68 m along the
+    axis (constant velocity 2.56 m), 3.16 m with ``past_bar_heading`` and 2.21 m with both;
+    moving vehicles 1.595 -> 1.481 m (constant velocity 1.860 m). Development replay seed 4,
+    first 10 minutes (``tools/dev_breakdown.py``): every vehicle 0.533 -> 0.527 m clean, 1.243
+    -> 1.240 m with the ``ngsim`` noise (defaults)."""
     cannot_stop_passes: bool = True
     """With the red-light model's stopping term (``TrajectoryPredictor(stopping=...)``), the
     share of a STOP hypothesis that cannot or does not stop before the bar is published as PASS
@@ -357,12 +359,11 @@ class TrajectoryPredictor:
         ):
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
-        for other in ("past_bar_heading", "past_bar_turns"):
-            if cfg.align_past_bar and getattr(cfg, other):
-                raise ValueError(
-                    f"align_past_bar and {other} contradict each other (past the bar: the "
-                    "approach's axis, or the vehicle's heading): set one of them"
-                )
+        if cfg.align_past_bar and cfg.past_bar_heading:
+            raise ValueError(
+                "align_past_bar and past_bar_heading contradict each other (past the bar: the "
+                "approach's axis, or the vehicle's heading): set one of them"
+            )
         self._lambda_config = replace(
             cfg.driver_lambda, history_s=max(cfg.driver_lambda.history_s, self._reference.window_s)
         )  # the history also gives the reference speed: keep as much as its window needs
@@ -1017,7 +1018,8 @@ class TrajectoryPredictor:
         s, lat, v, a = path
         x0, y0 = -st.distance_to_stop_bar_m, st.lateral_offset_m
         step = np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
-        if cfg.past_bar_turns and abs(psi0) >= TURN_MIN_HEADING_RAD and self.map is not None:
+        turning = abs(self._heading(st)) >= TURN_MIN_HEADING_RAD  # not where it is aligned
+        if cfg.past_bar_turns and turning and self.map is not None:
             ap = self.map.find(st.intersection_id, st.direction, st.movement)
             exit_ap = exit_approach(self.map, ap, psi0) if ap is not None else None
             curve = turn_curve(ap, exit_ap, x0, y0, psi0) if ap is not None and exit_ap is not None else None
