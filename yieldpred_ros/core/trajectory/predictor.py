@@ -590,7 +590,7 @@ class TrajectoryPredictor:
                         self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         status = "ok" if self.signal_known(st) else NO_SIGNAL_STATUS
                         path = self._combined(st, ap, mode, sol.x, sol.y, sol.v, sol.a)
-                        path, psi = self._along_heading(st, path, sol.psi)
+                        path, psi = self._past_bar_path(st, path, sol.psi)
                         traj = self._to_msg(st, ap, mode, p, lam, now_s, *path, psi, status=status)
                     else:
                         self._warm.pop(key, None)
@@ -1003,7 +1003,7 @@ class TrajectoryPredictor:
             mode == Intention.STOP,
         )  # fmt: skip
 
-    def _along_heading(
+    def _past_bar_path(
         self, st: ApproachState, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray], psi: FloatArray
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, FloatArray], FloatArray]:
         """``path`` (s, l, v, a) past the bar laid along a turn (``PredictorConfig.past_bar_turns``)
