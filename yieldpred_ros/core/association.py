@@ -339,15 +339,22 @@ class ApproachAssociator:
             last = np.maximum.accumulate(np.where(leads, np.arange(m), -1))
             prev = np.concatenate([[-1], last[:-1]])  # nearest leading row before each row
             pj = np.maximum(prev, 0)
-            g = (s_front[pj] - ln[pj]) - s_front
-            same = (prev >= 0) & (a[pj] == a) & (lane[pj] == lane)
+            g = np.empty(m)
+            same = np.empty(m, dtype=bool)
+
+            def link(k: IntArray) -> None:
+                """Gap to, and same approach and lane as, each row ``k``'s candidate ``prev[k]``."""
+                j = pj[k]
+                g[k] = (s_front[j] - ln[j]) - s_front[k]
+                same[k] = (prev[k] >= 0) & (a[j] == a[k]) & (lane[j] == lane[k])
+
+            link(np.arange(m))
             beside = same & (g < -cfg.beside_overlap_m)
             while beside.any():  # the next leading row ahead of the one beside
                 kb = np.flatnonzero(beside)
                 prev[kb] = np.where(pj[kb] > 0, last[np.maximum(pj[kb] - 1, 0)], -1)
                 pj[kb] = np.maximum(prev[kb], 0)
-                g[kb] = (s_front[pj[kb]] - ln[pj[kb]]) - s_front[kb]
-                same[kb] = (prev[kb] >= 0) & (a[pj[kb]] == a[kb]) & (lane[pj[kb]] == lane[kb])
+                link(kb)
                 beside[kb] = same[kb] & (g[kb] < -cfg.beside_overlap_m)
             ok = same & (g <= cfg.max_leader_gap_m)
             idx = np.flatnonzero(ok)

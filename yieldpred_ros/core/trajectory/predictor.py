@@ -590,7 +590,7 @@ class TrajectoryPredictor:
                         self._warm_hist.setdefault(key, deque()).append((st.stamp_s, sol.warm))
                         status = "ok" if self.signal_known(st) else NO_SIGNAL_STATUS
                         path = self._combined(st, ap, mode, sol.x, sol.y, sol.v, sol.a)
-                        path, psi = self._past_bar_path(st, path, sol.psi)
+                        path, psi = self._past_bar_path(st, ap, path, sol.psi)
                         traj = self._to_msg(st, ap, mode, p, lam, now_s, *path, psi, status=status)
                     else:
                         self._warm.pop(key, None)
@@ -1004,7 +1004,11 @@ class TrajectoryPredictor:
         )  # fmt: skip
 
     def _past_bar_path(
-        self, st: ApproachState, path: tuple[FloatArray, FloatArray, FloatArray, FloatArray], psi: FloatArray
+        self,
+        st: ApproachState,
+        ap: Approach,
+        path: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        psi: FloatArray,
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray, FloatArray], FloatArray]:
         """``path`` (s, l, v, a) past the bar laid along a turn (``PredictorConfig.past_bar_turns``)
         or the vehicle's heading (``past_bar_heading``) with its step lengths kept (a turn: held
@@ -1020,9 +1024,8 @@ class TrajectoryPredictor:
         step = np.hypot(np.diff(s, prepend=x0), np.diff(lat, prepend=y0))
         turning = abs(self._heading(st)) >= TURN_MIN_HEADING_RAD  # not where it is aligned
         if cfg.past_bar_turns and turning and self.map is not None:
-            ap = self.map.find(st.intersection_id, st.direction, st.movement)
-            exit_ap = exit_approach(self.map, ap, psi0) if ap is not None else None
-            curve = turn_curve(ap, exit_ap, x0, y0, psi0) if ap is not None and exit_ap is not None else None
+            exit_ap = exit_approach(self.map, ap, psi0)
+            curve = turn_curve(ap, exit_ap, x0, y0, psi0) if exit_ap is not None else None
             if curve is not None:
                 ts, tl, heading, tv, ta = along_curve(*curve, step, v0, cfg.optimizer.dt_s)
                 return (ts, tl, tv, ta), heading

@@ -88,7 +88,7 @@ def along_curve(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """A solved path's step lengths ``steps`` laid along the curve (``turn_curve``), each step's
     speed held to sqrt(lateral accel / curvature) there, braking no harder than ``brake_mps2``
-    to reach it: (s, l, heading, speed, acceleration) per step, ``ap``'s road frame."""
+    to reach it: (s, l, heading, speed, acceleration) per step, in the curve's road frame."""
     heading = np.unwrap(np.arctan2(np.gradient(lat), np.gradient(s)))
     curvature = np.abs(np.gradient(heading) / np.maximum(np.gradient(arc), 1e-9))
     n = len(steps)
