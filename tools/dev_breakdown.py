@@ -6,7 +6,8 @@
 Runs the offline node chain (``evaluation.trajectory.run_chain``, as ``evaluate`` does) over the
 first ``--minutes`` of the bag and prints, for every vehicle, moving / standing, each signal
 state and the yellow-light episodes by outcome and by the most likely published mode, the
-model's ADE beside constant velocity, constant acceleration and IDM on the same predictions.
+model's ADE beside constant velocity, constant acceleration and IDM on the same predictions ("turning":
+the recorded future's heading changes by more than 0.3 rad within the 3 s).
 ``--config`` overrides ``PredictorConfig`` fields (an ablation). Use it on a development
 replay, never on the test seed. The issue-11 reference-speed figures in the README came from it
 (seed 4, first 20 minutes).
@@ -137,10 +138,23 @@ def _score_bag(bag: Path, models: Path, minutes: float, cfg: Any, truth: Path | 
     ).reshape(len(sc.keys))
     base = {k: np.asarray(v, dtype=np.float64) for k, v in sc.base_ade.items()}
     states = [run.states[k] for k in sc.keys]
-    return _Scored(np.asarray(sc.ade), np.asarray(sc.min_ade), base, _row_masks(sc, here, states))
+    turn = np.array([_true_turn(run.truth.future(k[0], k[1] / 1e6, 30, 0.1)) for k in sc.keys])
+    return _Scored(np.asarray(sc.ade), np.asarray(sc.min_ade), base, _row_masks(sc, here, states, turn))
 
 
-def _row_masks(sc: Any, here: np.ndarray, states: list[Any]) -> list[tuple[str, np.ndarray]]:
+def _true_turn(fut: Any) -> float:
+    """|heading change| of the recorded future: its last 0.3 s against its first [rad]."""
+    if fut is None:
+        return 0.0
+    x, y = fut[:, 1], fut[:, 2]
+    h0 = np.arctan2(y[3] - y[0], x[3] - x[0])
+    h1 = np.arctan2(y[-1] - y[-4], x[-1] - x[-4])
+    return float(abs((h1 - h0 + np.pi) % (2 * np.pi) - np.pi))
+
+
+def _row_masks(
+    sc: Any, here: np.ndarray, states: list[Any], turn: np.ndarray
+) -> list[tuple[str, np.ndarray]]:
     """The table's rows as (name, mask over ``sc``'s predictions)."""
     from yieldpred_ros.core.types import Intention
 
@@ -162,6 +176,8 @@ def _row_masks(sc: Any, here: np.ndarray, states: list[Any]) -> list[tuple[str, 
         ("standing, red or yellow", standing & np.isin(signal, ["red", "yellow"]) & ~past_bar),
         ("standing, past the bar", standing & past_bar),
         ("standing, accelerating (> 0.2 m/s2)", standing & starting),
+        ("moving, past the bar", moving & past_bar),
+        ("moving, past the bar, turning (> 0.3 rad)", moving & past_bar & (turn > 0.3)),
         *((f"on {name}", signal == name) for name in ("green", "yellow", "red")),
         ("signal unknown, moving", ~np.isin(signal, ["green", "yellow", "red"]) & moving),
         ("signal unknown, standing", ~np.isin(signal, ["green", "yellow", "red"]) & ~moving),

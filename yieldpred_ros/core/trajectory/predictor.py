@@ -192,10 +192,10 @@ class PredictorConfig:
     approaches, no lanelets through the junction needed), its solved step lengths laid along
     the curve and held to a comfortable lateral acceleration there; False: as
     ``past_bar_heading`` says (before 2026-12-24). On the real CommonRoad clips
-    (``tools/real_check.sh``, development; a dev script gave the by-group figures) the 22
-    moving predictions past the bar that turn more than 0.3 rad in 3 s were 3.68 m along the
-    axis (constant velocity 2.56 m), 3.16 m with ``past_bar_heading`` and 2.21 m with both;
-    moving vehicles 1.595 -> 1.481 m (constant velocity 1.860 m). Development replay seed 4,
+    (development; ``tools/dev_breakdown.py`` on ``tools/real_check.sh``'s bags) the 22 moving
+    predictions past the bar that turn more than 0.3 rad in 3 s were 3.68 m along the axis
+    (constant velocity 2.56 m), 3.16 m with ``past_bar_heading``, 2.35 m with the turn and
+    2.21 m with both; moving vehicles 1.595 -> 1.481 m (constant velocity 1.860 m). Development replay seed 4,
     first 10 minutes (``tools/dev_breakdown.py``): every vehicle 0.533 -> 0.527 m clean, 1.243
     -> 1.240 m with the ``ngsim`` noise (defaults)."""
     cannot_stop_passes: bool = True
