@@ -88,6 +88,24 @@ def _red_light_rows(rl: Any) -> list[str]:
             f"  {label:21s}  {_pct(b.get('recall'))}  {_pct(b.get('precision'))}"
             f"  {_f(b.get('false_alarms_per_approach_hour'))}"
         )
+    # the rules tuned to the model's recall, and the model at each rule's (the best precision
+    # at a recall at least the other's; evaluation.red_light.matched)
+    units = {"comfort_decel_mps2": ("b", "m/s^2"), "margin_s": ("c", "s"), "threshold": ("p >=", "")}
+    pairs = []
+    for name, label in (("naive", "naive rule"), ("time_to_bar", "time-to-bar rule")):
+        tuned = rl.get("baselines", {}).get(name, {}).get("at_model_recall")
+        pairs.append((f"{label} tuned to the model's recall", tuned))
+        pairs.append((f"model at the {label}'s recall", rl.get("at_rule_recall", {}).get(name)))
+    for label, pt in pairs:
+        if isinstance(pt, dict):
+            key = next(k for k in pt if k in units)
+            sym, unit = units[key]
+            rows.append(
+                f"  {label} ({sym} {pt[key]:g}{' ' + unit if unit else ''}): "
+                f"{_pct(pt.get('recall'))}  {_pct(pt.get('precision'))}"
+            )
+        elif "at_rule_recall" in rl:
+            rows.append(f"  {label}: no setting reaches that recall")
     return rows
 
 

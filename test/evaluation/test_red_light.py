@@ -17,6 +17,7 @@ from yieldpred_ros.core.errors import ModelFileError
 from yieldpred_ros.core.red_light import (
     RedLightParams,
     WarningConfig,
+    applicable,
     assess,
     naive_rule,
     p_no_stop,
@@ -34,7 +35,16 @@ from yieldpred_ros.core.types import (
     PhaseState,
     PredictedTrajectory,
 )
-from yieldpred_ros.evaluation.red_light import Prepared, StageRow, fit_red_light, metrics_at, score_units
+from yieldpred_ros.evaluation.red_light import (
+    NAIVE_DECEL_SWEEP_MPS2,
+    Prepared,
+    StageRow,
+    fit_red_light,
+    matched,
+    metrics_at,
+    rule_curves,
+    score_units,
+)
 
 YELLOW_S, RED_S = 10.0, 14.0  # yellow 10-14 s, red from 14 s, green from 40 s
 Y, R, G = PhaseState.PROTECTED_CLEARANCE, PhaseState.STOP_AND_REMAIN, PhaseState.PROTECTED_MOVEMENT_ALLOWED
@@ -282,6 +292,45 @@ def test_scoring_counts_recall_precision_and_lead_time_per_encounter() -> None:
     lax = score_units(encs, [r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows], 0.25)
     assert metrics_at(lax, 0.5, 2.0)["n_true_positive"] == 2  # a 0.25 s lead accepts event 2
     assert metrics_at(sc, 0.15, 2.0)["n_alarms"] == 4
+
+
+def test_matched_takes_the_best_precision_at_a_recall_at_least_the_others() -> None:
+    curve = {"threshold": [0.3, 0.5, 0.7, 0.9], "recall": [0.9, 0.8, 0.8, 0.5],
+             "precision": [0.4, 0.6, 0.7, 0.9]}  # fmt: skip
+    assert matched(curve, 0.8) == {"threshold": 0.7, "recall": 0.8, "precision": 0.7}
+    assert matched(curve, 0.85) == {"threshold": 0.3, "recall": 0.9, "precision": 0.4}
+    assert matched(curve, 0.95) is None  # no setting reaches it
+    assert matched(curve, math.nan) is None
+
+
+def test_a_rules_own_curve_passes_through_its_fitted_constant_and_trades_recall() -> None:
+    """The naive rule swept over its comfortable deceleration: at the fitted constant it scores
+    what the rule itself scores; a gentler constant flags more (more recall, more alarms)."""
+    runner = track(1, 97.5, 15.0)  # constant speed: crosses 0.5 s after red onset
+    stopper = track(2, 34.0, 15.0, t0=13.0, stop_at=2.0)  # seen 1 s before red, brakes at ~3.5 m/s^2
+    encs = red_light_encounters([runner, stopper], RedLightConfig())
+    rows = [StageRow(tr.state(k), 0.0, math.nan, math.nan) for tr in (runner, stopper)
+            for k in range(0, len(tr), 5) if applicable(tr.state(k), RedLightParams())]  # fmt: skip
+    index = {e.vehicle_id: i for i, e in enumerate(encs)}
+    unit = [index.get(r.state.vehicle_id) if encs[index[r.state.vehicle_id]].start_s - 1e-6 <= r.state.stamp_s
+            <= encs[index[r.state.vehicle_id]].end_s + 1e-6 else None for r in rows]  # fmt: skip
+    prep = Prepared(encs, rows, unit, 1.0, 1.0, 1)
+    params = RedLightParams(naive_comfort_decel_mps2=4.5)
+    curves = rule_curves(prep, params, 1.0)
+    naive = curves["naive"]
+    assert naive["comfort_decel_mps2"] == list(NAIVE_DECEL_SWEEP_MPS2)
+    k = naive["comfort_decel_mps2"].index(4.5)
+    stamps = [r.state.stamp_s for r in rows]
+    own = metrics_at(
+        score_units(encs, stamps, unit, [float(naive_rule(r.state, params)) for r in rows], 1.0), 0.5, 1.0
+    )
+    assert (naive["recall"][k], naive["precision"][k]) == (own["recall"], own["precision"])
+    points = zip(naive["recall"], naive["precision"], strict=True)
+    at = dict(zip(naive["comfort_decel_mps2"], points, strict=True))
+    assert at[3.0] == (1.0, 0.5)  # a gentle constant flags the stopper too
+    assert at[4.5] == (1.0, 1.0)
+    assert at[8.0][0] == 0.0  # a harsh one flags the runner too late
+    assert set(curves["time_to_bar"]) == {"margin_s", "recall", "precision", "false_alarms_per_approach_hour"}
 
 
 # -- parameter file -----------------------------------------------------------------------------

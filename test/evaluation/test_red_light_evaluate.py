@@ -32,8 +32,13 @@ def test_red_light_only_report_has_the_issue_keys_and_the_figure(
     for key in ("n_events", "recall", "precision", "min_lead_s", "false_alarms_per_approach_hour"):
         assert key in rl
     assert rl["min_lead_s"] == 1.0
-    for rule in ("naive", "time_to_bar"):
-        assert {"recall", "precision"} <= set(rl["baselines"][rule])
+    for rule, key in (("naive", "comfort_decel_mps2"), ("time_to_bar", "margin_s")):
+        base = rl["baselines"][rule]
+        assert {"recall", "precision", "pr_curve", "at_model_recall"} <= set(base)
+        # the rule's own curve passes through its fitted constant
+        k = base["pr_curve"][key].index(base[key])
+        assert base["pr_curve"]["recall"][k] == pytest.approx(base["recall"], nan_ok=True)
+        assert set(rl["at_rule_recall"]) == {"naive", "time_to_bar"}
     assert rl["n_encounters"] >= rl["n_assessed_encounters"] > 0
     assert rl["counts"]["n_alarms"] == rl["counts"]["n_true_positive"] + rl["counts"]["n_false_alarms"]
     assert rl["approach_hours"] == pytest.approx(rl["approaches"] * rl["observed_hours"])
@@ -65,8 +70,12 @@ def test_the_threshold_tool_counts_what_evaluate_scores(tmp_path: Path) -> None:
     args = ["evaluate", "--bag", str(SAMPLE), "--models", str(MODELS), "--report", str(report),
             "--red-light-only", "--quiet"]  # fmt: skip
     assert main(args) == 0
+    # a drivers.csv as the simulator writes it (here made up: even ids aggressive red runners)
+    drivers = tmp_path / "drivers.csv"
+    lines = [f"{v},{'aggressive' if v % 2 == 0 else 'normal'},{1 - v % 2}\n" for v in range(1, 20000)]
+    drivers.write_text("Vehicle_ID,driver_class,red_runner\n" + "".join(lines))
     tool = [sys.executable, str(REPO / "tools" / "red_light_threshold.py"), "--models", str(MODELS),
-            "--bag", str(SAMPLE), "--out", str(table)]  # fmt: skip
+            "--bag", str(SAMPLE), "--out", str(table), "--drivers", str(drivers)]  # fmt: skip
     done = subprocess.run(tool, capture_output=True, text=True, check=False, cwd=REPO)
     assert done.returncode == 0, done.stderr[-2000:]
     rl = json.loads(report.read_text())["red_light_running"]
@@ -95,3 +104,12 @@ def test_the_threshold_tool_counts_what_evaluate_scores(tmp_path: Path) -> None:
     assert sum(out.values()) == rl["n_events"]
     assert out["both"] + out["model only"] == doc["model"][str(q)]["n_true_positive"]
     assert out["both"] + out["rule only"] == naive["n_true_positive"]
+    # the hidden groups partition the encounters, and each warner's in-time count is its own
+    groups = doc["hidden_groups"]
+    assert set(groups) <= {"aggressive, red runner", "normal", "unknown"}
+    assert sum(g["events"] for g in groups.values()) == rl["n_events"]
+    assert sum(g["encounters"] for g in groups.values()) == rl["n_encounters"]
+    assert sum(g["model in time"] for g in groups.values()) == doc["model"][str(q)]["n_true_positive"]
+    assert sum(g["rule in time"] for g in groups.values()) == naive["n_true_positive"]
+    model_alarms = doc["model"][str(q)]["n_alarms"] - doc["model"][str(q)]["n_true_positive"]
+    assert sum(g["model false alarms"] for g in groups.values()) <= model_alarms

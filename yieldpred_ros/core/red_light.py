@@ -340,14 +340,14 @@ def risk_from(
 # -- the rules an engineer would use -----------------------------------------------------------
 
 
-def naive_rule(st: ApproachState, params: RedLightParams) -> bool:
-    """Runner iff it cannot stop at the comfortable deceleration and cannot reach the bar
-    before red accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit."""
+def naive_parts(st: ApproachState, params: RedLightParams) -> tuple[float, bool] | None:
+    """The naive rule's two tests of an applicable vehicle (None otherwise): the deceleration it
+    needs to stop at the bar, v^2/(2d), and whether it cannot reach the bar before red
+    accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit. Apart so that an
+    evaluation can sweep the comfortable deceleration without recomputing the reach."""
     if not applicable(st, params):
-        return False
+        return None
     d, v = st.distance_to_stop_bar_m, st.speed_mps
-    if required_deceleration(d, v) <= params.naive_comfort_decel_mps2:
-        return False
     remaining = max(red_onset_of(st) - st.stamp_s, 0.0)
     limit = st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.65
     reach = float(
@@ -355,7 +355,23 @@ def naive_rule(st: ApproachState, params: RedLightParams) -> bool:
             np.array([v]), np.array([remaining]), np.array([1.1 * limit]), params.naive_a_max_mps2
         )[0]
     )
-    return reach < d
+    return required_deceleration(d, v), reach < d
+
+
+def naive_rule(st: ApproachState, params: RedLightParams) -> bool:
+    """Runner iff it cannot stop at the comfortable deceleration and cannot reach the bar
+    before red accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit."""
+    if not applicable(st, params):
+        return False
+    if required_deceleration(st.distance_to_stop_bar_m, st.speed_mps) <= params.naive_comfort_decel_mps2:
+        return False
+    parts = naive_parts(st, params)
+    return parts is not None and parts[1]
+
+
+def late_by(st: ApproachState) -> float:
+    """How long after red onset the vehicle reaches the bar at its current speed [s]."""
+    return st.stamp_s + st.distance_to_stop_bar_m / st.speed_mps - red_onset_of(st)
 
 
 def time_to_bar_rule(st: ApproachState, params: RedLightParams) -> bool:
@@ -363,8 +379,7 @@ def time_to_bar_rule(st: ApproachState, params: RedLightParams) -> bool:
     ``ttb_margin_s`` after it (a vehicle arriving later has time to stop)."""
     if not applicable(st, params):
         return False
-    late_by = st.stamp_s + st.distance_to_stop_bar_m / st.speed_mps - red_onset_of(st)
-    return 0.0 < late_by <= params.ttb_margin_s
+    return 0.0 < late_by(st) <= params.ttb_margin_s
 
 
 # -- warnings and the all-red advice (what the trajectory node publishes) ----------------------

@@ -27,7 +27,11 @@ track ends); an event is an encounter whose front crosses the bar after red onse
 The precision-recall curve sweeps the threshold: an encounter is an alarm at threshold q iff
 its highest probability reaches q, and a true positive iff its highest probability up to
 ``min_lead_s`` before the crossing reaches q. The two rules are scored the same way (a rule's
-"probability" is 0 or 1).
+"probability" is 0 or 1), at the constant fitted on the training bag and, for their own curves,
+over a sweep of that constant (the naive rule's comfortable deceleration, the time-to-bar
+rule's margin): an engineer would tune a rule too, so the model is also set beside each rule
+tuned to the model's recall, and the model beside each rule at the rule's recall
+(``matched``: the highest precision at a recall at least the other's).
 """
 
 from __future__ import annotations
@@ -57,7 +61,9 @@ from yieldpred_ros.core.red_light import (
     PRIOR_BRAKE_MPS2,
     RedLightParams,
     applicable,
+    late_by,
     must_stop,
+    naive_parts,
     naive_rule,
     path_crossing,
     red_onset_of,
@@ -71,6 +77,12 @@ from yieldpred_ros.core.types import FRAME_PERIOD_S, ApproachState, Intention, P
 
 MIN_LEAD_S = 1.0
 """Lead time the headline figures require: a warning later than this is of no use to a CAV."""
+MODEL_THRESHOLDS = tuple(round(float(q), 2) for q in np.arange(0.05, 1.0, 0.05))
+"""The model's precision-recall curve."""
+NAIVE_DECEL_SWEEP_MPS2 = tuple(round(float(b), 2) for b in np.arange(2.0, 8.01, 0.25))
+"""The naive rule's own curve: comfortable decelerations [m/s^2] (its fit searches 2-6)."""
+TTB_MARGIN_SWEEP_S = tuple(round(float(c), 2) for c in np.arange(0.25, 4.01, 0.25))
+"""The time-to-bar rule's own curve: margins [s] (the grid its fit searches)."""
 _EPS = 1e-6
 
 
@@ -339,20 +351,26 @@ def evaluate_red_light(
     stamps = [r.state.stamp_s for r in prep.rows]
     model = score_units(prep.encounters, stamps, prep.unit, probabilities(prep, params), min_lead_s)
     m = metrics_at(model, threshold, prep.approach_hours)
-    rules = {
-        "naive": [float(naive_rule(r.state, params)) for r in prep.rows],
-        "time_to_bar": [float(time_to_bar_rule(r.state, params)) for r in prep.rows],
-    }
+    curves = rule_curves(prep, params, min_lead_s)
     baselines = {}
-    for name, probs in rules.items():
+    for name, rule in (("naive", naive_rule), ("time_to_bar", time_to_bar_rule)):
+        probs = [float(rule(r.state, params)) for r in prep.rows]
         bm = metrics_at(
             score_units(prep.encounters, stamps, prep.unit, probs, min_lead_s), 0.5, prep.approach_hours
         )
         baselines[name] = {k: v for k, v in bm.items() if k != "lead_times_s"}
+        baselines[name]["pr_curve"] = curves[name]
+        baselines[name]["at_model_recall"] = matched(curves[name], m["recall"])
     baselines["naive"]["comfort_decel_mps2"] = params.naive_comfort_decel_mps2
     baselines["time_to_bar"]["margin_s"] = params.ttb_margin_s
-    thresholds = [round(x, 2) for x in np.arange(0.05, 1.0, 0.05)]
+    thresholds = list(MODEL_THRESHOLDS)
     curve = [metrics_at(model, q, prep.approach_hours) for q in thresholds]
+    model_curve = {
+        "threshold": thresholds,
+        "recall": [c["recall"] for c in curve],
+        "precision": [c["precision"] for c in curve],
+        "false_alarms_per_approach_hour": [c["false_alarms_per_approach_hour"] for c in curve],
+    }
     leads = np.array(m["lead_times_s"], dtype=np.float64)
     out: dict[str, Any] = {
         "n_events": m["n_events"],
@@ -385,17 +403,60 @@ def evaluate_red_light(
             "p90": float(np.percentile(leads, 90)) if leads.size else math.nan,
         },
         "baselines": baselines,
-        "pr_curve": {
-            "threshold": thresholds,
-            "recall": [c["recall"] for c in curve],
-            "precision": [c["precision"] for c in curve],
-            "false_alarms_per_approach_hour": [c["false_alarms_per_approach_hour"] for c in curve],
-        },
+        "pr_curve": model_curve,
+        "at_rule_recall": {name: matched(model_curve, b["recall"]) for name, b in baselines.items()},
     }
     if plots_dir is not None:
         out["plot"] = plot_pr_curve(out, Path(plots_dir))
     out["scoring_s"] = round(time.perf_counter() - t0, 2)
     return out
+
+
+def rule_curves(
+    prep: Prepared, params: RedLightParams, min_lead_s: float
+) -> dict[str, dict[str, list[float]]]:
+    """Each rule's own precision-recall curve over a sweep of its constant
+    (``NAIVE_DECEL_SWEEP_MPS2``, ``TTB_MARGIN_SWEEP_S``), scored as the model is."""
+    stamps = [r.state.stamp_s for r in prep.rows]
+    parts = [naive_parts(r.state, params) for r in prep.rows]
+    late = [late_by(r.state) if applicable(r.state, params) else math.nan for r in prep.rows]
+    sweeps: dict[str, tuple[str, Sequence[float], Any]] = {
+        "naive": (
+            "comfort_decel_mps2", NAIVE_DECEL_SWEEP_MPS2,
+            lambda b: [float(p is not None and p[1] and p[0] > b) for p in parts],
+        ),
+        "time_to_bar": ("margin_s", TTB_MARGIN_SWEEP_S, lambda c: [float(0.0 < x <= c) for x in late]),
+    }  # fmt: skip
+    out: dict[str, dict[str, list[float]]] = {}
+    for name, (key, values, probs_at) in sweeps.items():
+        curve: dict[str, list[float]] = {key: list(values), "recall": [], "precision": [],
+                                         "false_alarms_per_approach_hour": []}  # fmt: skip
+        for v in values:
+            sc = score_units(prep.encounters, stamps, prep.unit, probs_at(v), min_lead_s)
+            m = metrics_at(sc, 0.5, prep.approach_hours)
+            for k in ("recall", "precision", "false_alarms_per_approach_hour"):
+                curve[k].append(m[k])
+        out[name] = curve
+    return out
+
+
+def matched(curve: Mapping[str, Sequence[float]], recall: float) -> dict[str, float] | None:
+    """The point of a precision-recall curve with the highest precision among those whose recall
+    is at least ``recall`` (ties: the higher recall, then the first), with its parameter; None if
+    no point reaches that recall (or it is undefined)."""
+    if not math.isfinite(recall):
+        return None
+    key = next(k for k in curve if k not in ("recall", "precision", "false_alarms_per_approach_hour"))
+    best: int | None = None
+    for i, (r, p) in enumerate(zip(curve["recall"], curve["precision"], strict=True)):
+        if not (math.isfinite(r) and math.isfinite(p)) or r < recall - 1e-9:
+            continue
+        if best is None or (p, r) > (curve["precision"][best], curve["recall"][best]):
+            best = i
+    if best is None:
+        return None
+    return {key: float(curve[key][best]), "recall": float(curve["recall"][best]),
+            "precision": float(curve["precision"][best])}  # fmt: skip
 
 
 def plot_pr_curve(block: Mapping[str, Any], out_dir: Path) -> str:
@@ -417,9 +478,15 @@ def plot_pr_curve(block: Mapping[str, Any], out_dir: Path) -> str:
         mfc="none",
         label=f"default threshold {block['threshold']:g}",
     )
-    for name, mk in (("naive", "rs"), ("time_to_bar", "g^")):
+    for name, mk, sweep in (
+        ("naive", "rs", "comfortable deceleration 2-8 m/s\u00b2"), ("time_to_bar", "g^", "margin 0.25-4 s")
+    ):
         b = block["baselines"][name]
-        ax.plot([b["recall"]], [b["precision"]], mk, ms=8, label=f"{name.replace('_', '-')} rule")
+        label = name.replace("_", "-")
+        if "pr_curve" in b:
+            ax.plot(b["pr_curve"]["recall"], b["pr_curve"]["precision"], mk[0] + ":", lw=1,
+                    label=f"{label} rule, {sweep}")  # fmt: skip
+        ax.plot([b["recall"]], [b["precision"]], mk, ms=8, label=f"{label} rule, fitted constant")
     ax.set_xlabel(f"recall (warned >= {block['min_lead_s']:g} s before crossing)")
     ax.set_ylabel("precision")
     ax.set_xlim(0, 1.02)
