@@ -468,7 +468,7 @@ def plot_pr_curve(block: Mapping[str, Any], out_dir: Path) -> str:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     pr = block["pr_curve"]
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
     ax.plot(pr["recall"], pr["precision"], "b.-", label="risk model (threshold 0.05-0.95)")
     ax.plot(
         [block["recall"]],
@@ -492,7 +492,7 @@ def plot_pr_curve(block: Mapping[str, Any], out_dir: Path) -> str:
     ax.set_xlim(0, 1.02)
     ax.set_ylim(0, 1.02)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=7.5)
     ax.set_title(f"red-light running, {block['n_events']} events")
     fig.tight_layout()
     path = out_dir / "red_light_pr_curve.png"
