@@ -7,7 +7,15 @@ pooled over the bags (true positives, alarms, events), and the threshold with th
 at ``--min-lead`` is printed (ties: the lower threshold). That is the criterion
 ``core.red_light.DEFAULT_WARNING_THRESHOLD`` was chosen by, fixed before the runs were seen.
 
-    .venv/bin/python tools/red_light_threshold.py --models MODELS --bag DEV_BAG [DEV_BAG ...]
+    .venv/bin/python tools/red_light_threshold.py --models MODELS --bag DEV_BAG [DEV_BAG ...] \
+        [--drivers SIM/drivers.csv ...]
+
+With ``--drivers`` (one ``drivers.csv`` of ``yieldpred simulate`` per bag, clean runs: the ids
+are the simulated vehicles'), the encounters are also counted by what the simulator hid from
+every tracker: the driver's class and whether it is one of the red runners
+(``jmDriveAfterRedTime``), with the warnings of the model and the naive rule in each group. That
+says which alarms no kinematic warning could avoid: a driver of the runners' class who lacks
+only the hidden attribute looks the same until it brakes.
 
 The figures in ``core/red_light.py`` come from models trained on a 30-minute corridor (seed 21)
 and three 90-minute development runs (seeds 23, 24, 25), made as ``tools/red_light_study.sh``
@@ -17,6 +25,7 @@ makes its runs (``yieldpred simulate --minutes 90 --seed S`` then ``yieldpred co
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import sys
@@ -70,6 +79,37 @@ def event_outcomes(
     return out
 
 
+HIDDEN_COLUMNS = ("encounters", "events", "model in time", "model false alarms", "rule in time",
+                  "rule false alarms")  # fmt: skip
+
+
+def hidden_groups(path: Path) -> dict[int, str]:
+    """Vehicle id -> "class" or "class, red runner" from a simulator's ``drivers.csv``."""
+    with open(path, newline="") as f:
+        return {
+            int(r["Vehicle_ID"]): r["driver_class"] + (", red runner" if r["red_runner"] == "1" else "")
+            for r in csv.DictReader(f)
+        }
+
+
+def hidden_counts(
+    model: Scored, rule: Scored, threshold: float, encounters: Any, groups: dict[int, str]
+) -> dict[str, list[int]]:
+    """Per hidden group (``hidden_groups``; "unknown" for an id it lacks): ``HIDDEN_COLUMNS``.
+    An encounter counts for a warner's false alarms if it is warned and is no event."""
+    out: dict[str, list[int]] = {}
+    for i, e in enumerate(encounters):
+        row = out.setdefault(groups.get(e.vehicle_id, "unknown"), [0] * len(HIDDEN_COLUMNS))
+        row[0] += 1
+        row[1] += int(e.event)
+        for k, (sc, q) in enumerate(((model, threshold), (rule, 0.5))):
+            if e.event:
+                row[2 + 2 * k] += int(sc.p_early[i] >= q)
+            else:
+                row[3 + 2 * k] += int(sc.p_any[i] >= q)
+    return out
+
+
 def f1(tp: int, alarms: int, events: int) -> float:
     """``evaluate``'s F1 (0 where recall or precision is undefined) of pooled counts."""
     recall = tp / events if events else math.nan
@@ -90,8 +130,16 @@ def main() -> int:
         "--threshold", type=float, default=DEFAULT_WARNING_THRESHOLD,
         help="the model's threshold for the table of events by who warned them",
     )  # fmt: skip
+    ap.add_argument(
+        "--drivers", type=Path, nargs="+", default=None,
+        help="the simulator's drivers.csv of each bag, in --bag's order: counts by hidden driver group",
+    )  # fmt: skip
     ap.add_argument("--out", type=Path, default=None, help="write the pooled table as JSON")
     args = ap.parse_args()
+    if args.drivers is not None and len(args.drivers) != len(args.bag):
+        ap.error(f"--drivers: {len(args.drivers)} file(s) for {len(args.bag)} bag(s); give one per bag")
+    groups_of = [hidden_groups(p) for p in args.drivers] if args.drivers is not None else None
+    hidden: dict[str, list[int]] = {}
     model = workflow.load_intention(args.models)
     weights = workflow.load_trajectory(args.models)
     params = workflow.load_red_light(args.models)
@@ -99,7 +147,7 @@ def main() -> int:
     rules: dict[str, list[int]] = {"naive": [0, 0, 0], "time_to_bar": [0, 0, 0]}
     outcomes: dict[str, int] = {}
     per_bag: list[dict[str, Any]] = []
-    for bag in args.bag:
+    for b, bag in enumerate(args.bag):
         ds = workflow.load_episodes([bag], False)[0][0]
         prep = prepare(ds, model, weights, params, progress=True)
         stamps = [r.state.stamp_s for r in prep.rows]
@@ -117,6 +165,10 @@ def main() -> int:
             if name == "naive":
                 got = event_outcomes(scored, scored_rule, args.threshold, prep.encounters, args.min_lead)
                 outcomes = {k: outcomes.get(k, 0) + v for k, v in got.items()}
+                if groups_of is not None:
+                    counts = hidden_counts(scored, scored_rule, args.threshold, prep.encounters, groups_of[b])
+                    for g, row_ in counts.items():
+                        hidden[g] = [a + c for a, c in zip(hidden.get(g, [0] * len(row_)), row_, strict=True)]
         n_events = sum(e.event for e in prep.encounters)
         per_bag.append({"bag": str(bag), "n_events": int(n_events), "approach_hours": prep.approach_hours})
         print(f"{bag}: {n_events} events, {prep.approach_hours:.1f} approach-hours", flush=True)
@@ -135,6 +187,11 @@ def main() -> int:
     print("  by neither:")
     for k in MISS_KINDS:
         print(f"    {k:26s} {outcomes.get(k, 0):4d}")
+    if hidden:
+        print(f"\nencounters by the simulator's hidden driver group (model at {args.threshold:g}, rule):")
+        print(f"  {'group':28s} " + "  ".join(f"{c:>18s}" for c in HIDDEN_COLUMNS))
+        for g in sorted(hidden, key=lambda g: (-hidden[g][1], g)):
+            print(f"  {g:28s} " + "  ".join(f"{v:18d}" for v in hidden[g]))
     if args.out is not None:
         keys = ("n_true_positive", "n_alarms", "n_events")
         doc = {
@@ -145,6 +202,8 @@ def main() -> int:
             "highest_f1_threshold": best,
             "event_outcomes": {"threshold": args.threshold, **outcomes},
         }
+        if hidden:
+            doc["hidden_groups"] = {g: dict(zip(HIDDEN_COLUMNS, v, strict=True)) for g, v in hidden.items()}
         args.out.write_text(json.dumps(doc, indent=1))
     return 0
 

@@ -49,11 +49,12 @@ def bars(run: tuple[Path, SimulationSummary]) -> dict[tuple[int, int], list[list
     return {(i["id"], a["direction"]): a["stop_bar"] for i in doc["intersections"] for a in i["approaches"]}
 
 
-def test_sim_writes_exactly_the_three_files_and_no_temp_leftovers(
+def test_sim_writes_exactly_its_files_and_no_temp_leftovers(
     run: tuple[Path, SimulationSummary],
 ) -> None:
     out, summary = run
-    assert sorted(p.name for p in out.iterdir()) == ["map.yaml", "signals.csv", "trajectories.csv"]
+    files = ["drivers.csv", "map.yaml", "signals.csv", "trajectories.csv"]
+    assert sorted(p.name for p in out.iterdir()) == files
     assert [p.name for p in out.parent.iterdir()] == [out.name]
     assert summary.rows > 10_000 and summary.vehicles > 100
     assert summary.episodes > 5 and summary.stops > 0 and summary.passes > 0
@@ -283,3 +284,29 @@ def test_sim_other_corridor_has_its_own_geometry_and_timing(tmp_path: Path) -> N
     assert yellows.isdisjoint({p.yellow_s for p in corridor_config("lankershim").layout.plans})
     with pytest.raises(ConfigError, match="--corridor"):
         corridor_config("peachtree")
+
+
+def test_sim_drivers_csv_holds_every_recorded_vehicle_and_the_hidden_red_runners(
+    run: tuple[Path, SimulationSummary],
+) -> None:
+    """drivers.csv: one row per planned vehicle with what SUMO was told; red runners (the
+    jmDriveAfterRedTime attribute no tracker sees) only in the aggressive class."""
+    import csv
+
+    from yieldpred_ros.sumo.demand import DRIVER_COLUMNS
+
+    out, _ = run
+    with open(out / "drivers.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames or ()) == DRIVER_COLUMNS
+        rows = {int(r["Vehicle_ID"]): r for r in reader}
+    with open(out / "trajectories.csv", newline="") as f:
+        recorded = {int(r["Vehicle_ID"]) for r in csv.DictReader(f)}
+    assert recorded and recorded <= set(rows)
+    runners = [r for r in rows.values() if r["red_runner"] == "1"]
+    assert runners and {r["driver_class"] for r in runners} == {"aggressive"}
+    assert all(0.2 <= float(r["drive_after_red_s"]) <= 1.0 for r in runners)
+    assert all(r["drive_after_red_s"] == "" for r in rows.values() if r["red_runner"] == "0")
+    assert {r["driver_class"] for r in rows.values()} == {"cautious", "normal", "aggressive"}
+    aggressive = [r for r in rows.values() if r["driver_class"] == "aggressive"]
+    assert 0.3 < len(runners) / len(aggressive) < 0.7  # red_runner_share 0.5

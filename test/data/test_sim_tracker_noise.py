@@ -176,7 +176,7 @@ def test_simulate_writes_the_tracker_view_and_the_clean_truth(
     assert main([*argv, "--tracker-noise", "ngsim"]) == 0
     assert "tracker noise ngsim: " in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["map.yaml", "signals.csv", TRUTH_FILE, "trajectories.csv"]
+        ["drivers.csv", "map.yaml", "signals.csv", TRUTH_FILE, "trajectories.csv"]
     )
     noisy = read_trajectories(out / "trajectories.csv", progress=False)
     truth = read_trajectories(out / TRUTH_FILE, progress=False)
@@ -185,5 +185,6 @@ def test_simulate_writes_the_tracker_view_and_the_clean_truth(
     # the clean run of the same seed writes exactly the truth file, and no truth beside it
     truth_bytes = (out / TRUTH_FILE).read_bytes()
     assert main([*argv, "--overwrite"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["map.yaml", "signals.csv", "trajectories.csv"]
+    files = ["drivers.csv", "map.yaml", "signals.csv", "trajectories.csv"]
+    assert sorted(p.name for p in out.iterdir()) == files
     assert (out / "trajectories.csv").read_bytes() == truth_bytes

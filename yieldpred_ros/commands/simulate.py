@@ -11,8 +11,10 @@ from yieldpred_ros.commands import add_quiet
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = (
         "Writes OUT/trajectories.csv (NGSIM trajectory columns, US units, front-bumper position), "
-        "OUT/signals.csv (one row per G/Y/R change per intersection, direction and movement) and "
-        "OUT/map.yaml (stop bars in the trajectories' Local frame). The files appear only once the "
+        "OUT/signals.csv (one row per G/Y/R change per intersection, direction and movement), "
+        "OUT/map.yaml (stop bars in the trajectories' Local frame) and OUT/drivers.csv (each "
+        "simulated driver's class and SUMO parameters, red runner or not: what no tracker sees, "
+        "for analysis; convert does not read it). The files appear only once the "
         "run is complete. With --tracker-noise other than none, trajectories.csv is what that kind "
         "of roadside tracker would report (noisy kinematics, dropped frames, short id switches, "
         "false objects; figures in yieldpred_ros/sumo/output.py) and "

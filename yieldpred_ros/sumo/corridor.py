@@ -45,7 +45,9 @@ Output
     the origin at the south end of the centre line; Global = Local + (6451000, 1873000) ft.
     Frame 1 is the first recorded step after a warm-up (default 180 s), Global_Time
     1118846980000 ms + 100 ms per frame. Zones: 1 south end, 2 north end of the arterial,
-    10*k+1 / 10*k+2 west / east end of intersection k's cross street.
+    10*k+1 / 10*k+2 west / east end of intersection k's cross street. ``drivers.csv``: each
+    vehicle's driver class and SUMO parameters, and whether it is one of the red runners
+    (``demand.DRIVER_COLUMNS``), for analysis only: which warnings a hidden attribute decides.
 
 Yellow-light episodes (same definition as the dataset module): a vehicle on an arterial
 through approach whose front bumper is 0-100 m upstream of the stop bar when that approach's
@@ -69,7 +71,7 @@ import numpy as np
 
 from yieldpred_ros.core.errors import ConfigError, SimulationError
 from yieldpred_ros.core.types import Direction, Movement
-from yieldpred_ros.sumo.demand import DemandConfig, plan_demand, write_routes
+from yieldpred_ros.sumo.demand import DemandConfig, plan_demand, write_drivers, write_routes
 from yieldpred_ros.sumo.network import (
     CorridorLayout,
     CorridorNetwork,
@@ -90,7 +92,7 @@ from yieldpred_ros.sumo.output import (
     write_trajectories,
 )
 
-OUTPUT_FILES = ("trajectories.csv", "signals.csv", "map.yaml", "trajectories_truth.csv")
+OUTPUT_FILES = ("trajectories.csv", "signals.csv", "map.yaml", "trajectories_truth.csv", "drivers.csv")
 #: With tracker noise, trajectories.csv is what the tracker reports and this the clean truth.
 TRUTH_FILE = "trajectories_truth.csv"
 
@@ -376,7 +378,7 @@ def simulate_corridor(
         rng = np.random.default_rng(seed)
         planned = plan_demand(cfg.layout, cfg.demand, 0.0, end_s, rng)
         routes = work / "corridor.rou.xml"
-        write_routes(planned, cfg.demand, rng, routes)
+        drivers = write_routes(planned, cfg.demand, rng, routes)
         tls_log = work / "tls_switches.xml"
         events = work / "events.add.xml"
         events.write_text(
@@ -438,6 +440,7 @@ def simulate_corridor(
             write_trajectories(table, planned, tmp / TRUTH_FILE)
         write_signals(changes, begin_s, tmp / "signals.csv")
         write_map(map_document(network), tmp / "map.yaml")
+        write_drivers(drivers, tmp / "drivers.csv")
         emergency, teleports = _count_log(log)
         if keep_sumo_files is not None:
             shutil.copytree(work, keep_sumo_files, dirs_exist_ok=True)

@@ -284,13 +284,23 @@ def plan_demand(
     return planned
 
 
+DRIVER_COLUMNS = (
+    "Vehicle_ID", "driver_class", "vehicle_class", "red_runner", "drive_after_red_s",
+    "drive_after_yellow_s", "speed_factor", "accel_mps2", "decel_mps2", "emergency_decel_mps2",
+    "tau_s", "sigma",
+)  # fmt: skip
+"""Columns of ``drivers.csv``: what SUMO was told about each driver, which no tracker sees."""
+
+
 def write_routes(
     planned: list[PlannedVehicle], config: DemandConfig, rng: np.random.Generator, path: Path
-) -> None:
-    """One vType per vehicle (parameters sampled now) and the vehicles in departure order."""
+) -> list[dict[str, str]]:
+    """One vType per vehicle (parameters sampled now) and the vehicles in departure order.
+    Returns each vehicle's sampled driver as a ``DRIVER_COLUMNS`` row (``write_drivers``)."""
     drivers = {d.name: d for d in config.drivers}
     vehicles = {v.vclass: v for v in config.vehicles}
     root = ET.Element("routes")
+    rows: list[dict[str, str]] = []
     for pv in planned:
         dname, vname = pv.driver.split(":")
         dc, vc = drivers[dname], vehicles[vname]
@@ -315,6 +325,22 @@ def write_routes(
         if rng.uniform() < dc.red_runner_share:
             attrib["jmDriveAfterRedTime"] = f"{rng.uniform(*dc.drive_after_red_s):.2f}"
         ET.SubElement(root, "vType", attrib=attrib)
+        rows.append(
+            {
+                "Vehicle_ID": str(pv.vehicle_id),
+                "driver_class": dname,
+                "vehicle_class": vname,
+                "red_runner": "1" if "jmDriveAfterRedTime" in attrib else "0",
+                "drive_after_red_s": attrib.get("jmDriveAfterRedTime", ""),
+                "drive_after_yellow_s": attrib["jmDriveAfterYellowTime"],
+                "speed_factor": attrib["speedFactor"],
+                "accel_mps2": attrib["accel"],
+                "decel_mps2": attrib["decel"],
+                "emergency_decel_mps2": attrib["emergencyDecel"],
+                "tau_s": attrib["tau"],
+                "sigma": attrib["sigma"],
+            }
+        )
         veh = ET.SubElement(
             root,
             "vehicle",
@@ -327,3 +353,16 @@ def write_routes(
         )
         ET.SubElement(veh, "route", edges=" ".join(pv.edges))
     ET.ElementTree(root).write(path, encoding="unicode")
+    return rows
+
+
+def write_drivers(rows: list[dict[str, str]], path: Path) -> None:
+    """``drivers.csv``: the simulator's hidden per-driver attributes (class, red runner or not,
+    SUMO parameters), keyed by the simulated vehicle id, for analysis only (``convert`` does not
+    read it; with tracker noise the ids are those of ``trajectories_truth.csv``)."""
+    import csv
+
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(DRIVER_COLUMNS))
+        w.writeheader()
+        w.writerows(rows)
