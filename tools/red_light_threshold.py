@@ -92,14 +92,23 @@ def hidden_groups(path: Path) -> dict[int, str]:
         }
 
 
+HARD_BRAKE_MPS2 = -3.0
+"""Braking this hard or harder marks when a warned vehicle that did not run began to stop."""
+
+
 def hidden_counts(
-    model: Scored, rule: Scored, threshold: float, encounters: Any, groups: dict[int, str]
-) -> dict[str, list[int]]:
-    """Per hidden group (``hidden_groups``; "unknown" for an id it lacks): ``HIDDEN_COLUMNS``.
+    model: Scored, rule: Scored, threshold: float, encounters: Any, groups: dict[int, str], tracks: Any
+) -> tuple[dict[str, list[int]], dict[str, list[float]]]:
+    """Per hidden group (``hidden_groups``; "unknown" for an id it lacks): ``HIDDEN_COLUMNS``, and
+    for the model's false alarms on vehicles that did not run, when each first braked harder
+    than ``HARD_BRAKE_MPS2`` relative to its red onset [s] (from its track; NaN if it never did).
     An encounter counts for a warner's false alarms if it is warned and is no event."""
+    by_key = {tr.key: tr for tr in tracks}
     out: dict[str, list[int]] = {}
+    onsets: dict[str, list[float]] = {}
     for i, e in enumerate(encounters):
-        row = out.setdefault(groups.get(e.vehicle_id, "unknown"), [0] * len(HIDDEN_COLUMNS))
+        g = groups.get(e.vehicle_id, "unknown")
+        row = out.setdefault(g, [0] * len(HIDDEN_COLUMNS))
         row[0] += 1
         row[1] += int(e.event)
         for k, (sc, q) in enumerate(((model, threshold), (rule, 0.5))):
@@ -107,7 +116,12 @@ def hidden_counts(
                 row[2 + 2 * k] += int(sc.p_early[i] >= q)
             else:
                 row[3 + 2 * k] += int(sc.p_any[i] >= q)
-    return out
+        if not e.event and model.p_any[i] >= threshold and e.key in by_key:
+            tr = by_key[e.key]
+            t, a = tr.t, tr.f("accel_mps2")
+            hard = t[(t >= e.start_s) & (a <= HARD_BRAKE_MPS2)]
+            onsets.setdefault(g, []).append(float(hard[0] - e.red_onset_s) if hard.size else math.nan)
+    return out, onsets
 
 
 def f1(tp: int, alarms: int, events: int) -> float:
@@ -140,6 +154,7 @@ def main() -> int:
         ap.error(f"--drivers: {len(args.drivers)} file(s) for {len(args.bag)} bag(s); give one per bag")
     groups_of = [hidden_groups(p) for p in args.drivers] if args.drivers is not None else None
     hidden: dict[str, list[int]] = {}
+    brake_onsets: dict[str, list[float]] = {}
     model = workflow.load_intention(args.models)
     weights = workflow.load_trajectory(args.models)
     params = workflow.load_red_light(args.models)
@@ -166,7 +181,11 @@ def main() -> int:
                 got = event_outcomes(scored, scored_rule, args.threshold, prep.encounters, args.min_lead)
                 outcomes = {k: outcomes.get(k, 0) + v for k, v in got.items()}
                 if groups_of is not None:
-                    counts = hidden_counts(scored, scored_rule, args.threshold, prep.encounters, groups_of[b])
+                    counts, onsets = hidden_counts(
+                        scored, scored_rule, args.threshold, prep.encounters, groups_of[b], ds.tracks
+                    )
+                    for g, v in onsets.items():
+                        brake_onsets.setdefault(g, []).extend(v)
                     for g, row_ in counts.items():
                         hidden[g] = [a + c for a, c in zip(hidden.get(g, [0] * len(row_)), row_, strict=True)]
         n_events = sum(e.event for e in prep.encounters)
@@ -192,6 +211,14 @@ def main() -> int:
         print(f"  {'group':28s} " + "  ".join(f"{c:>18s}" for c in HIDDEN_COLUMNS))
         for g in sorted(hidden, key=lambda g: (-hidden[g][1], g)):
             print(f"  {g:28s} " + "  ".join(f"{v:18d}" for v in hidden[g]))
+        print(f"the model's false alarms on vehicles that did not run: first braking <= {HARD_BRAKE_MPS2:g}")
+        print("m/s^2 relative to red onset [s], median (10 % / 90 %; never):")
+        for g, v in sorted(brake_onsets.items()):
+            x = np.array(v)
+            f = x[np.isfinite(x)]
+            q = np.percentile(f, [50, 10, 90]) if f.size else [math.nan] * 3
+            never = int(np.isnan(x).sum())
+            print(f"  {g:28s} {q[0]:6.2f}  ({q[1]:.2f} / {q[2]:.2f}; never {never} of {x.size})")
     if args.out is not None:
         keys = ("n_true_positive", "n_alarms", "n_events")
         doc = {
@@ -204,6 +231,9 @@ def main() -> int:
         }
         if hidden:
             doc["hidden_groups"] = {g: dict(zip(HIDDEN_COLUMNS, v, strict=True)) for g, v in hidden.items()}
+            doc["false_alarm_brake_onset_s"] = {
+                g: [x if math.isfinite(x) else None for x in v] for g, v in brake_onsets.items()
+            }
         args.out.write_text(json.dumps(doc, indent=1))
     return 0
 
