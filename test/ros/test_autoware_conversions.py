@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from autoware_reference import PKG, reference_typestore
 
-from yieldpred_ros import autoware_conversions as awc
 from yieldpred_ros import conversions as conv
+from yieldpred_ros.conversions import autoware as awc
 from yieldpred_ros.core.geometry import Approach, GeoReference, IntersectionMap
 from yieldpred_ros.core.types import (
     ApproachState,

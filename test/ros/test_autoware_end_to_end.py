@@ -21,7 +21,7 @@ import yaml
 from autoware_reference import PKG, reference_hash, reference_typestore
 from test_autoware_map_and_frames import write_map
 
-from yieldpred_ros import autoware_conversions as awc
+from yieldpred_ros.conversions import autoware as awc
 from yieldpred_ros.conversions import time_from_msg
 from yieldpred_ros.core.types import PhaseState, TrackedObject, TrackedObjectFrame
 from yieldpred_ros.ros import qos, topics

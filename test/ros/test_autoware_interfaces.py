@@ -44,7 +44,7 @@ PUBLISHER = textwrap.dedent(
     import math, sys, time
     import rclpy
     from rclpy.qos import qos_profile_sensor_data
-    from yieldpred_ros import autoware_conversions as awc
+    from yieldpred_ros.conversions import autoware as awc
     from yieldpred_ros.core.types import PhaseState, TrackedObject, TrackedObjectFrame
     from test_autoware_conversions import STAMP, _mode, _state
     from yieldpred_ros.core.types import Intention
@@ -74,7 +74,7 @@ def test_messages_cross_fast_dds_between_processes(spawn) -> None:
     import ros_testlib as lib
     from rclpy.qos import qos_profile_sensor_data
 
-    from yieldpred_ros import autoware_conversions as awc
+    from yieldpred_ros.conversions import autoware as awc
 
     here = Path(__file__).parent
     proc = spawn("-c", PUBLISHER, env={"PYTHONPATH": f"{here}:{here.parents[1]}"})

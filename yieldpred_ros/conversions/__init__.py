@@ -1,10 +1,13 @@
-"""The one place that knows both ``yieldpred_msgs`` messages and core types, in three parts:
+"""The one place that knows both messages (``yieldpred_msgs`` and Autoware's) and core types, in four parts:
 
 * :mod:`.messages`: core types <-> message objects (rclpy classes for the nodes, or a rosbags
   typestore's for bags; no rclpy import either way);
 * :mod:`.markers`: the predictions drawn for RViz / Foxglove (paths and 95 % ellipses);
 * :mod:`.cdr_layouts`: the 10 Hz topics read and written in bulk as CDR bytes, with element
-  layouts derived from the rosbags typestore.
+  layouts derived from the rosbags typestore;
+* :mod:`.autoware`: Autoware's perception and prediction messages (tracked objects in,
+  predicted objects out) beside our own; imported as a module (``conversions.autoware``), not
+  re-exported.
 
 Everything public is re-exported here: callers write ``conversions.tracked_frame_to_msg``.
 """

@@ -9,7 +9,7 @@ objects, track ids churning -- which is dropped or trimmed and named on ``/diagn
 
 Inputs may also be Autoware's (``tracked_objects_format`` / ``spat_format`` = ``autoware``):
 ``autoware_perception_msgs/TrackedObjects`` and ``TrafficLightGroupArray`` on the
-``autoware_*_topic`` parameters, converted by :mod:`yieldpred_ros.autoware_conversions` (the
+``autoware_*_topic`` parameters, converted by :mod:`yieldpred_ros.conversions.autoware` (the
 map's ``traffic_light_group_id`` of each approach says which signal group a light drives).
 With ``map_file`` the node also publishes the map, latched, on ``intersection_map``, so CAVs
 and the other nodes get it whatever its source. Frame ids are cross-checked: the tracker's
@@ -31,8 +31,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from yieldpred_ros import autoware_conversions as awc
 from yieldpred_ros import cdr, conversions
+from yieldpred_ros.conversions import autoware as awc
 from yieldpred_ros.core.acceleration import AccelerationEstimator
 from yieldpred_ros.core.association import ApproachAssociator, AssociationConfig, reason_category
 from yieldpred_ros.core.errors import ConfigError, YieldpredError
@@ -157,7 +157,7 @@ class PerceptionInputNode(YieldpredNode):
                 self._on_autoware_objects,
                 in_qos,
                 event_callbacks=events_for(str(values["autoware_objects_topic"]), objects_hint),
-                raw=True,  # read in bulk by autoware_conversions.tracked_frame_from_autoware_cdr
+                raw=True,  # read in bulk by conversions.autoware.tracked_frame_from_autoware_cdr
             )
         else:
             self.create_subscription(

@@ -29,8 +29,8 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from yieldpred_ros import autoware_conversions as awc
 from yieldpred_ros import cdr, conversions
+from yieldpred_ros.conversions import autoware as awc
 from yieldpred_ros.core.cadence import cadence_slot
 from yieldpred_ros.core.errors import ConfigError, ModelFileError, YieldpredError
 from yieldpred_ros.core.geometry import IntersectionMap
