@@ -38,6 +38,7 @@ from yieldpred_ros import workflow
 from yieldpred_ros.core.red_light import DEFAULT_WARNING_THRESHOLD, naive_rule, time_to_bar_rule
 from yieldpred_ros.evaluation.red_light import (
     MIN_LEAD_S,
+    MODEL_THRESHOLDS,
     Scored,
     f1_score,
     metrics_at,
@@ -46,7 +47,7 @@ from yieldpred_ros.evaluation.red_light import (
     score_units,
 )
 
-THRESHOLDS = [round(float(q), 2) for q in np.arange(0.05, 1.0, 0.05)]
+THRESHOLDS = list(MODEL_THRESHOLDS)
 MISS_KINDS = ("seen too late", "crossed within 0.3 s of red", "crossed slower than 5 m/s", "other")
 
 

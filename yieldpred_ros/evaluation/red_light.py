@@ -460,7 +460,8 @@ def matched(curve: Mapping[str, Sequence[float]], recall: float) -> dict[str, fl
 
 
 def plot_pr_curve(block: Mapping[str, Any], out_dir: Path) -> str:
-    """Precision against recall over the threshold sweep, the two rules as points."""
+    """Precision against recall over the threshold sweep; the two rules at their fitted constant
+    as points and over a sweep of it as dotted curves."""
     import matplotlib
 
     matplotlib.use("Agg")
