@@ -43,6 +43,7 @@ from yieldpred_ros.evaluation.red_light import (
     matched,
     metrics_at,
     rule_curves,
+    rule_probabilities,
     score_units,
 )
 
@@ -316,7 +317,7 @@ def test_a_rules_own_curve_passes_through_its_fitted_constant_and_trades_recall(
             <= encs[index[r.state.vehicle_id]].end_s + 1e-6 else None for r in rows]  # fmt: skip
     prep = Prepared(encs, rows, unit, 1.0, 1.0, 1)
     params = RedLightParams(naive_comfort_decel_mps2=4.5)
-    curves = rule_curves(prep, params, 1.0)
+    curves = rule_curves(prep, rule_probabilities(rows, params), 1.0)
     naive = curves["naive"]
     assert naive["comfort_decel_mps2"] == list(NAIVE_DECEL_SWEEP_MPS2)
     k = naive["comfort_decel_mps2"].index(4.5)

@@ -340,33 +340,37 @@ def risk_from(
 # -- the rules an engineer would use -----------------------------------------------------------
 
 
-def naive_parts(st: ApproachState, params: RedLightParams) -> tuple[float, bool] | None:
-    """The naive rule's two tests of an applicable vehicle (None otherwise): the deceleration it
-    needs to stop at the bar, v^2/(2d), and whether it cannot reach the bar before red
-    accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit. Apart so that an
-    evaluation can sweep the comfortable deceleration without recomputing the reach."""
-    if not applicable(st, params):
-        return None
-    d, v = st.distance_to_stop_bar_m, st.speed_mps
+def _cannot_reach(st: ApproachState, params: RedLightParams) -> bool:
+    """The naive rule's reach test: the bar is farther than the vehicle gets before red
+    accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit."""
     remaining = max(red_onset_of(st) - st.stamp_s, 0.0)
     limit = st.speed_limit_mps if math.isfinite(st.speed_limit_mps) and st.speed_limit_mps > 0 else 15.65
     reach = float(
         max_travel_distance(
-            np.array([v]), np.array([remaining]), np.array([1.1 * limit]), params.naive_a_max_mps2
+            np.array([st.speed_mps]), np.array([remaining]), np.array([1.1 * limit]), params.naive_a_max_mps2
         )[0]
     )
-    return required_deceleration(d, v), reach < d
+    return reach < st.distance_to_stop_bar_m
+
+
+def naive_parts(st: ApproachState, params: RedLightParams) -> tuple[float, bool] | None:
+    """The naive rule's two tests of an applicable vehicle (None otherwise): the deceleration it
+    needs to stop at the bar, v^2/(2d), and whether it cannot reach the bar before red. Apart so
+    that an evaluation can sweep the comfortable deceleration without recomputing the reach."""
+    if not applicable(st, params):
+        return None
+    return required_deceleration(st.distance_to_stop_bar_m, st.speed_mps), _cannot_reach(st, params)
 
 
 def naive_rule(st: ApproachState, params: RedLightParams) -> bool:
     """Runner iff it cannot stop at the comfortable deceleration and cannot reach the bar
-    before red accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit."""
-    if not applicable(st, params):
-        return False
-    if required_deceleration(st.distance_to_stop_bar_m, st.speed_mps) <= params.naive_comfort_decel_mps2:
-        return False
-    parts = naive_parts(st, params)
-    return parts is not None and parts[1]
+    before red accelerating at ``naive_a_max_mps2`` up to 1.1 x the speed limit (the reach is
+    computed only where the first test holds: this runs per vehicle per cycle)."""
+    return (
+        applicable(st, params)
+        and required_deceleration(st.distance_to_stop_bar_m, st.speed_mps) > params.naive_comfort_decel_mps2
+        and _cannot_reach(st, params)
+    )
 
 
 def late_by(st: ApproachState) -> float:

@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 import time
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -64,12 +64,10 @@ from yieldpred_ros.core.red_light import (
     late_by,
     must_stop,
     naive_parts,
-    naive_rule,
     path_crossing,
     red_onset_of,
     risk_from,
     stop_features,
-    time_to_bar_rule,
 )
 from yieldpred_ros.core.tracks import ApproachTrack
 from yieldpred_ros.core.trajectory.predictor import PredictorConfig, TrajectoryPredictor
@@ -351,18 +349,19 @@ def evaluate_red_light(
     stamps = [r.state.stamp_s for r in prep.rows]
     model = score_units(prep.encounters, stamps, prep.unit, probabilities(prep, params), min_lead_s)
     m = metrics_at(model, threshold, prep.approach_hours)
-    curves = rule_curves(prep, params, min_lead_s)
+    probs_at = rule_probabilities(prep.rows, params)
+    curves = rule_curves(prep, probs_at, min_lead_s)
     baselines = {}
-    for name, rule in (("naive", naive_rule), ("time_to_bar", time_to_bar_rule)):
-        probs = [float(rule(r.state, params)) for r in prep.rows]
+    for name, (key, _) in RULE_SWEEPS.items():
+        fitted = float(getattr(params, _PARAM_OF[key]))
         bm = metrics_at(
-            score_units(prep.encounters, stamps, prep.unit, probs, min_lead_s), 0.5, prep.approach_hours
-        )
+            score_units(prep.encounters, stamps, prep.unit, probs_at[name](fitted), min_lead_s),
+            0.5, prep.approach_hours,
+        )  # fmt: skip
         baselines[name] = {k: v for k, v in bm.items() if k != "lead_times_s"}
+        baselines[name][key] = fitted
         baselines[name]["pr_curve"] = curves[name]
         baselines[name]["at_model_recall"] = matched(curves[name], m["recall"])
-    baselines["naive"]["comfort_decel_mps2"] = params.naive_comfort_decel_mps2
-    baselines["time_to_bar"]["margin_s"] = params.ttb_margin_s
     thresholds = list(MODEL_THRESHOLDS)
     curve = [metrics_at(model, q, prep.approach_hours) for q in thresholds]
     model_curve = {
@@ -412,27 +411,41 @@ def evaluate_red_light(
     return out
 
 
+RULE_SWEEPS: dict[str, tuple[str, Sequence[float]]] = {
+    "naive": ("comfort_decel_mps2", NAIVE_DECEL_SWEEP_MPS2),
+    "time_to_bar": ("margin_s", TTB_MARGIN_SWEEP_S),
+}
+"""Each rule's constant (the report's key) and the values its own curve sweeps."""
+_PARAM_OF = {"comfort_decel_mps2": "naive_comfort_decel_mps2", "margin_s": "ttb_margin_s"}
+"""The ``RedLightParams`` field behind each rule's report key."""
+
+
+def rule_probabilities(
+    rows: Sequence[StageRow], params: RedLightParams
+) -> dict[str, Callable[[float], list[float]]]:
+    """Per rule, its 0/1 verdict on every stage row as a function of its constant, from the
+    rows' tests computed once (``naive_rule`` / ``time_to_bar_rule`` at that constant), for the
+    fit's search and the rules' curves."""
+    parts = [naive_parts(r.state, params) for r in rows]
+    late = [late_by(r.state) if applicable(r.state, params) else math.nan for r in rows]
+    return {
+        "naive": lambda b: [float(p is not None and p[0] > b and p[1]) for p in parts],
+        "time_to_bar": lambda c: [float(0.0 < x <= c) for x in late],
+    }
+
+
 def rule_curves(
-    prep: Prepared, params: RedLightParams, min_lead_s: float
+    prep: Prepared, probs_at: Mapping[str, Callable[[float], list[float]]], min_lead_s: float
 ) -> dict[str, dict[str, list[float]]]:
-    """Each rule's own precision-recall curve over a sweep of its constant
-    (``NAIVE_DECEL_SWEEP_MPS2``, ``TTB_MARGIN_SWEEP_S``), scored as the model is."""
+    """Each rule's own precision-recall curve over a sweep of its constant (``RULE_SWEEPS``),
+    scored as the model is; ``probs_at`` from ``rule_probabilities``."""
     stamps = [r.state.stamp_s for r in prep.rows]
-    parts = [naive_parts(r.state, params) for r in prep.rows]
-    late = [late_by(r.state) if applicable(r.state, params) else math.nan for r in prep.rows]
-    sweeps: dict[str, tuple[str, Sequence[float], Any]] = {
-        "naive": (
-            "comfort_decel_mps2", NAIVE_DECEL_SWEEP_MPS2,
-            lambda b: [float(p is not None and p[1] and p[0] > b) for p in parts],
-        ),
-        "time_to_bar": ("margin_s", TTB_MARGIN_SWEEP_S, lambda c: [float(0.0 < x <= c) for x in late]),
-    }  # fmt: skip
     out: dict[str, dict[str, list[float]]] = {}
-    for name, (key, values, probs_at) in sweeps.items():
+    for name, (key, values) in RULE_SWEEPS.items():
         curve: dict[str, list[float]] = {key: list(values), "recall": [], "precision": [],
                                          "false_alarms_per_approach_hour": []}  # fmt: skip
         for v in values:
-            sc = score_units(prep.encounters, stamps, prep.unit, probs_at(v), min_lead_s)
+            sc = score_units(prep.encounters, stamps, prep.unit, probs_at[name](v), min_lead_s)
             m = metrics_at(sc, 0.5, prep.approach_hours)
             for k in ("recall", "precision", "false_alarms_per_approach_hour"):
                 curve[k].append(m[k])
@@ -543,18 +556,14 @@ def fit_red_light(preps: Sequence[Prepared], min_lead_s: float = MIN_LEAD_S) -> 
     stamps = [r.state.stamp_s for r in rows]
     hours = sum(p.approach_hours for p in preps)
 
-    def f1_of(rule: Any, prm: RedLightParams) -> float:
-        probs = [float(rule(r.state, prm)) for r in rows]
-        return f1_score(metrics_at(score_units(all_encs, stamps, gunits, probs, min_lead_s), 0.5, hours))
+    probs_at = rule_probabilities(rows, fitted)
 
-    best_b = max(
-        np.arange(2.0, 6.01, 0.25),
-        key=lambda b: f1_of(naive_rule, replace(fitted, naive_comfort_decel_mps2=float(b))),
-    )
-    best_c = max(
-        np.arange(0.25, 4.01, 0.25),
-        key=lambda c: f1_of(time_to_bar_rule, replace(fitted, ttb_margin_s=float(c))),
-    )
+    def f1_of(rule: str, value: float) -> float:
+        sc = score_units(all_encs, stamps, gunits, probs_at[rule](value), min_lead_s)
+        return f1_score(metrics_at(sc, 0.5, hours))
+
+    best_b = max(np.arange(2.0, 6.01, 0.25), key=lambda b: f1_of("naive", float(b)))
+    best_c = max(np.arange(0.25, 4.01, 0.25), key=lambda c: f1_of("time_to_bar", float(c)))
     fitted = replace(fitted, naive_comfort_decel_mps2=float(best_b), ttb_margin_s=float(best_c))
     # stopping logistic on the rows that must stop to avoid entering on red: in the naive
     # rule's test, the current acceleration and the speed over the limit; the required
